@@ -1,0 +1,155 @@
+"""Helpers shared by every typed dataclass config: dotted overrides, dict/YAML round trips.
+
+Each config is a frozen dataclass that validates itself in ``__post_init__``; these helpers
+only build and rebuild them, so validation always runs on the final values.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import types
+import typing
+from pathlib import Path
+from typing import Any, TypeVar
+
+import yaml
+
+C = TypeVar("C")
+
+
+def check(condition: bool, field: str, allowed: str, value: Any) -> None:
+    """Raise ``ValueError`` naming ``field``, the value given and what is allowed."""
+    if not condition:
+        raise ValueError(f"{field}: got {value!r}; allowed: {allowed}")
+
+
+def check_range(field: str, value: Any, name: str = "range") -> None:
+    """A ``(low, high)`` pair of non-negative numbers with ``low <= high``."""
+    ok = (
+        isinstance(value, tuple)
+        and len(value) == 2
+        and all(isinstance(v, (int, float)) for v in value)
+        and 0 <= value[0] <= value[1]
+    )
+    check(ok, field, f"a {name} (low, high) with 0 <= low <= high", value)
+
+
+def to_dict(config: Any) -> dict[str, Any]:
+    """Plain nested dict (tuples become lists) suitable for YAML/JSON."""
+
+    def plain(v: Any) -> Any:
+        if dataclasses.is_dataclass(v):
+            return {f.name: plain(getattr(v, f.name)) for f in dataclasses.fields(v)}
+        if isinstance(v, (tuple, list)):
+            return [plain(x) for x in v]
+        return v
+
+    return plain(config)
+
+
+def _coerce(annotation: Any, value: Any, field: str) -> Any:
+    """Convert YAML/CLI values (lists, strings) to the field's annotated type."""
+    origin = typing.get_origin(annotation)
+    args = typing.get_args(annotation)
+    if dataclasses.is_dataclass(annotation):
+        if dataclasses.is_dataclass(value):
+            return value
+        check(isinstance(value, dict), field, "a mapping of its fields", value)
+        return from_dict(annotation, value, prefix=f"{field}.")
+    if origin in (typing.Union, types.UnionType):
+        if value is None and type(None) in args:
+            return None
+        non_none = [a for a in args if a is not type(None)]
+        last_error: Exception | None = None
+        for a in non_none:
+            try:
+                return _coerce(a, value, field)
+            except (ValueError, TypeError) as err:
+                last_error = err
+        raise ValueError(str(last_error))
+    if origin is tuple:
+        check(isinstance(value, (list, tuple)), field, f"a list for {annotation}", value)
+        if len(args) == 2 and args[1] is Ellipsis:
+            return tuple(_coerce(args[0], v, f"{field}[{i}]") for i, v in enumerate(value))
+        check(len(value) == len(args), field, f"{len(args)} items", value)
+        return tuple(_coerce(a, v, f"{field}[{i}]") for i, (a, v) in enumerate(zip(args, value)))
+    if annotation is float:
+        check(
+            isinstance(value, (int, float)) and not isinstance(value, bool), field, "a number", value
+        )
+        return float(value)
+    if annotation is int:
+        check(isinstance(value, int) and not isinstance(value, bool), field, "an integer", value)
+        return value
+    if annotation is bool:
+        check(isinstance(value, bool), field, "true or false", value)
+        return value
+    if annotation is str:
+        check(isinstance(value, str), field, "a string", value)
+        return value
+    return value
+
+
+def from_dict(cls: type[C], data: dict[str, Any], prefix: str = "") -> C:
+    """Build ``cls`` from a nested dict, rejecting unknown keys by name."""
+    hints = typing.get_type_hints(cls)
+    names = {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    unknown = sorted(set(data) - names)
+    if unknown:
+        raise ValueError(
+            f"{prefix}{unknown[0]}: unknown field of {cls.__name__}; allowed: {sorted(names)}"
+        )
+    kwargs = {k: _coerce(hints[k], v, f"{prefix}{k}") for k, v in data.items()}
+    return cls(**kwargs)
+
+
+def apply_overrides(config: C, overrides: dict[str, Any]) -> C:
+    """Return a copy of ``config`` with dotted keys (``"uav.max_speed"``) replaced."""
+    data = to_dict(config)
+    for key, value in overrides.items():
+        node = data
+        parts = key.split(".")
+        for part in parts[:-1]:
+            if not isinstance(node.get(part), dict):
+                raise ValueError(f"{key}: {part!r} is not a nested config of {type(config).__name__}")
+            node = node[part]
+        if parts[-1] not in node:
+            raise ValueError(
+                f"{key}: unknown field of {type(config).__name__}; allowed: {sorted(node)}"
+            )
+        node[parts[-1]] = to_dict(value) if dataclasses.is_dataclass(value) else value
+    return from_dict(type(config), data)
+
+
+def parse_cli_overrides(items: list[str]) -> dict[str, Any]:
+    """``["uav.max_speed=3", "layout=null"]`` -> dict, values parsed as YAML scalars."""
+    out: dict[str, Any] = {}
+    for item in items:
+        if "=" not in item:
+            raise ValueError(f"override {item!r}: expected key=value")
+        key, raw = item.split("=", 1)
+        out[key.strip()] = yaml.safe_load(raw)
+    return out
+
+
+def load_yaml(cls: type[C], path: str | Path) -> C:
+    """Load a config from YAML with ``yaml.safe_load``; errors name the file."""
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except (OSError, yaml.YAMLError) as err:
+        raise ValueError(f"{path}: cannot read config: {err}") from err
+    if not isinstance(data, dict):
+        raise ValueError(f"{path}: expected a mapping of config fields, got {type(data).__name__}")
+    try:
+        return from_dict(cls, data)
+    except ValueError as err:
+        raise ValueError(f"{path}: {err}") from err
+
+
+def save_yaml(config: Any, path: str | Path) -> None:
+    """Write the resolved config as YAML (atomically: temp file then rename)."""
+    path = Path(path)
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(yaml.safe_dump(to_dict(config), sort_keys=False))
+    tmp.replace(path)

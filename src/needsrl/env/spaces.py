@@ -1,0 +1,80 @@
+"""Observation and action spaces of each robot, and the layout of their vector features."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from gymnasium import spaces
+
+from needsrl.sensing.maps import N_CHANNELS, MapSensor
+from needsrl.world.config import TARGET, EnvConfig
+
+TEAM_VECTOR = (
+    "x", "y", "last_vx", "last_vy", "heading_cos", "heading_sin",
+    "target_in_view", "target_heading_cos", "target_heading_sin",
+)  # fmt: skip
+"""Features of a team robot's ``"vector"``: own position / (arena/2), last action, heading,
+and the target's orientation while it is in this robot's view (zeros otherwise)."""
+TARGET_VECTOR = (
+    "x", "y", "last_vx", "last_vy", "heading_cos", "heading_sin",
+    "pursuer_in_view", "destination_forward", "destination_left", "destination_distance",
+)  # fmt: skip
+"""Features of the target's ``"vector"``: as the team's, then whether it sees the UGV and
+where its destination lies in its own frame, divided by ``goal_scale``."""
+OWN_NEEDS = ("N_E", "N_R", "N_G", "share_E", "share_R", "share_G")
+"""``"own_needs"``: the robot's raw ERG needs (Eqs. 1-5) and its need shares."""
+COMM = ("link", "mate_N_E", "mate_N_R", "mate_N_G", "mate_share_E", "mate_share_R", "mate_share_G")
+"""``"comm"`` (team only): 1 while UAV and UGV are within comm_range, and the teammate's
+own needs; all zeros out of range (``"comm_map"`` likewise holds the teammate's map)."""
+
+
+def max_hazards(config: EnvConfig) -> int:
+    """Most hazards one robot can count in Eq. 1: 4 walls, every obstacle, one robot."""
+    n = len(config.layout) if config.layout is not None else config.n_obstacles
+    return 4 + n + 1
+
+
+def needs_bounds(config: EnvConfig, agent: str) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds of ``OWN_NEEDS`` for ``agent``."""
+    relatedness = (-2.0, 2.0) if agent == TARGET else (0.0, 1.0 / config.safety_distance)
+    low = np.array([-max_hazards(config), relatedness[0], -1, 0, 0, 0], np.float32)
+    high = np.array([0, relatedness[1], 1, 1, 1, 1], np.float32)
+    return low, high
+
+
+def map_space(sensor: MapSensor) -> spaces.Box:
+    return spaces.Box(0, 1, (N_CHANNELS, *sensor.shape), np.uint8)
+
+
+def observation_space(
+    config: EnvConfig, agent: str, sensors: dict[str, MapSensor], mate: str | None
+) -> spaces.Dict:
+    """The ``Dict`` observation space of ``agent``; ``mate`` is its teammate, if any."""
+    own_low, own_high = needs_bounds(config, agent)
+    if agent == TARGET:
+        reach = config.arena_size * math.sqrt(2) / config.goal_scale
+        low = np.array([-1] * 6 + [0, -reach, -reach, 0], np.float32)
+        high = np.array([1] * 7 + [reach, reach, reach], np.float32)
+    else:
+        low = np.array([-1] * 6 + [0, -1, -1], np.float32)
+        high = np.ones(len(TEAM_VECTOR), np.float32)
+    parts: dict[str, spaces.Space] = {
+        "map": map_space(sensors[agent]),
+        "vector": spaces.Box(low, high, dtype=np.float32),
+        "own_needs": spaces.Box(own_low, own_high, dtype=np.float32),
+    }
+    if mate is not None:
+        mate_low, mate_high = needs_bounds(config, mate)
+        parts["comm_map"] = map_space(sensors[mate])
+        parts["comm"] = spaces.Box(
+            np.concatenate([[0], np.minimum(mate_low, 0)]).astype(np.float32),
+            np.concatenate([[1], np.maximum(mate_high, 0)]).astype(np.float32),
+            dtype=np.float32,
+        )
+    return spaces.Dict(parts)
+
+
+def action_space() -> spaces.Box:
+    """``Box(-1, 1, (2,))``: planar velocity as a fraction of the per-axis speed limit."""
+    return spaces.Box(-1.0, 1.0, (2,), np.float32)

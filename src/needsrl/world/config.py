@@ -1,0 +1,255 @@
+"""Typed configuration of the tracking world (paper: "Task Description", Table 1, Eqs. 1-7)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from needsrl.configs import check, check_range
+
+UAV, UGV, TARGET = "uav_0", "ugv_0", "target_0"
+ROBOTS = (UAV, UGV, TARGET)
+TEAM = (UAV, UGV)
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    """Physical, sensing and reward settings of one robot."""
+
+    max_speed: float
+    """Per-axis speed limit in m/s; actions in [-1, 1] are scaled by it (Table 1)."""
+    obs_range: float
+    """Observable range D_obs in metres (Table 1: UAV 10, UGV and target 2)."""
+    radius: float = 0.3
+    """Radius of the robot's Bullet collision sphere in metres."""
+    best_distance: float = 1.0
+    """Best tracking distance d* to the target in metres (Eq. 3; team robots only)."""
+    fov_deg: float = 120.0
+    """Horizontal field of view of a front-view camera in degrees (ground robots only)."""
+    map_cell: float = 0.25
+    """Side of one semantic-map cell in metres."""
+    need_weights: tuple[float, float, float] = (1.0, 0.5, 1.0)
+    """Reward weights (mu, gamma, epsilon) of existence, relatedness, growth (Eqs. 6-7)."""
+
+    def validate(self, name: str) -> None:
+        """Raise ValueError naming ``name.field`` for a bad value."""
+        for f in ("max_speed", "obs_range", "radius", "map_cell"):
+            v = getattr(self, f)
+            check(isinstance(v, (int, float)) and v > 0, f"{name}.{f}", "a number > 0", v)
+        check(self.best_distance >= 0, f"{name}.best_distance", "a number >= 0", self.best_distance)
+        check(0 < self.fov_deg <= 360, f"{name}.fov_deg", "0 < fov_deg <= 360", self.fov_deg)
+        check(
+            self.map_cell <= self.obs_range,
+            f"{name}.map_cell",
+            f"at most obs_range ({self.obs_range})",
+            self.map_cell,
+        )
+        w = self.need_weights
+        check(
+            isinstance(w, tuple) and len(w) == 3 and all(x > 0 for x in w),
+            f"{name}.need_weights",
+            "three numbers > 0 (mu, gamma, epsilon; the paper requires them positive)",
+            w,
+        )
+
+    @property
+    def map_half_cells(self) -> int:
+        """Cells from the robot to the edge of its view, rounded: range / cell."""
+        return max(1, round(self.obs_range / self.map_cell))
+
+
+def _uav() -> RobotConfig:
+    return RobotConfig(max_speed=3.5, obs_range=10.0, best_distance=2.0, map_cell=1.0)
+
+
+def _ugv() -> RobotConfig:
+    return RobotConfig(max_speed=2.0, obs_range=2.0, best_distance=1.0, map_cell=0.25)
+
+
+def _target() -> RobotConfig:
+    return RobotConfig(max_speed=2.0, obs_range=2.0, best_distance=1.0, map_cell=0.25)
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """Everything that defines a tracking world; validated on construction."""
+
+    arena_size: float = 40.0
+    """Side of the closed square arena in metres."""
+    n_obstacles: int = 16
+    """Number of square obstacles, laid out on a jittered grid."""
+    obstacle_side: tuple[float, float] = (1.5, 4.0)
+    """Range (low, high) of obstacle side lengths in metres."""
+    low_obstacle_height: tuple[float, float] = (0.5, 2.5)
+    """Height range of obstacles below the UAV's flight band (the UAV flies over them)."""
+    tall_obstacle_height: tuple[float, float] = (4.0, 8.0)
+    """Height range of obstacles above the UAV's flight band (they stop the UAV too)."""
+    tall_fraction: float = 0.5
+    """Probability that a random obstacle is tall."""
+    layout: tuple[tuple[float, float, float, float], ...] | None = None
+    """Fixed obstacles as (x, y, side, height) per obstacle; None draws one per reset seed."""
+    wall_height: float = 10.0
+    """Height of the arena's walls in metres (taller than any flight altitude)."""
+    flight_altitude: float = 3.0
+    """The UAV's fixed flight altitude in metres."""
+    decision_dt: float = 0.1
+    """Seconds per decision step (one env step)."""
+    physics_dt: float = 0.025
+    """Seconds per Bullet step; must divide decision_dt."""
+    max_steps: int = 100
+    """Decision steps before truncation (the paper's 100-step test episode)."""
+    comm_range: float = 15.0
+    """Communication range D_comm of the UAV-UGV link in metres (Table 1)."""
+    collision_distance: float = 0.5
+    """D_coll (Eq. 1): a hazard whose clearance to the robot's surface is below it counts."""
+    safety_distance: float = 1.0
+    """d_safety (Eq. 2): distances below it count as d_safety in the relatedness need."""
+    goal_scale: float = 30.0
+    """Distance in metres at which the target's growth need (Eq. 5, resolved) reaches -1."""
+    destination_min_distance: float = 15.0
+    """Minimum distance in metres from the target's start to its destination."""
+    team_spawn_distance: tuple[float, float] = (1.0, 5.0)
+    """Range of the UGV's start distance from the UAV in metres."""
+    target_spawn_distance: tuple[float, float] = (3.0, 6.0)
+    """Range of the target's start distance from the UAV in metres (inside the UAV's view)."""
+    share_floor: float = 0.05
+    """Floor added to every weighted deficit before normalising need shares."""
+    target_policy: str | None = None
+    """Name of a scripted policy that drives the target inside the env; None: it is an agent."""
+    render_pixels_per_metre: float = 10.0
+    """Scale of rgb_array frames."""
+    uav: RobotConfig = field(default_factory=_uav)
+    """The aerial robot R_A."""
+    ugv: RobotConfig = field(default_factory=_ugv)
+    """The ground robot R_G."""
+    target: RobotConfig = field(default_factory=_target)
+    """The target R_T."""
+
+    def __post_init__(self) -> None:
+        check(self.arena_size >= 10, "arena_size", "a number >= 10 (metres)", self.arena_size)
+        check(
+            isinstance(self.n_obstacles, int) and self.n_obstacles >= 0,
+            "n_obstacles",
+            "an integer >= 0",
+            self.n_obstacles,
+        )
+        check_range("obstacle_side", self.obstacle_side, "side range")
+        check(self.obstacle_side[0] > 0, "obstacle_side", "sides > 0", self.obstacle_side)
+        check_range("low_obstacle_height", self.low_obstacle_height, "height range")
+        check_range("tall_obstacle_height", self.tall_obstacle_height, "height range")
+        check(0 <= self.tall_fraction <= 1, "tall_fraction", "0 <= p <= 1", self.tall_fraction)
+        for name in ("uav", "ugv", "target"):
+            getattr(self, name).validate(name)
+        band = (self.flight_altitude - self.uav.radius, self.flight_altitude + self.uav.radius)
+        check(
+            self.low_obstacle_height[1] < band[0],
+            "low_obstacle_height",
+            f"a maximum below the UAV's flight band {band} (flight_altitude +- uav.radius)",
+            self.low_obstacle_height,
+        )
+        check(
+            self.tall_obstacle_height[0] > band[1],
+            "tall_obstacle_height",
+            f"a minimum above the UAV's flight band {band}",
+            self.tall_obstacle_height,
+        )
+        check(self.wall_height > band[1], "wall_height", f"above {band[1]}", self.wall_height)
+        check(self.decision_dt > 0, "decision_dt", "a number > 0", self.decision_dt)
+        check(self.physics_dt > 0, "physics_dt", "a number > 0", self.physics_dt)
+        ratio = self.decision_dt / self.physics_dt
+        check(
+            abs(ratio - round(ratio)) < 1e-6 and round(ratio) >= 1,
+            "physics_dt",
+            f"a divisor of decision_dt={self.decision_dt} (e.g. {self.decision_dt / 4:g})",
+            self.physics_dt,
+        )
+        check(
+            isinstance(self.max_steps, int) and self.max_steps >= 1,
+            "max_steps",
+            "an integer >= 1",
+            self.max_steps,
+        )
+        for f in ("comm_range", "collision_distance", "safety_distance", "goal_scale"):
+            v = getattr(self, f)
+            check(v > 0, f, "a number > 0", v)
+        check(self.share_floor > 0, "share_floor", "a number > 0", self.share_floor)
+        check_range("team_spawn_distance", self.team_spawn_distance, "distance range")
+        check_range("target_spawn_distance", self.target_spawn_distance, "distance range")
+        check(
+            self.target_spawn_distance[1] <= self.uav.obs_range,
+            "target_spawn_distance",
+            f"a maximum within the UAV's view (uav.obs_range={self.uav.obs_range})",
+            self.target_spawn_distance,
+        )
+        diag = self.arena_size * math.sqrt(2) * 0.8
+        check(
+            self.destination_min_distance < diag,
+            "destination_min_distance",
+            f"below {diag:.1f} m so that a destination fits in the arena",
+            self.destination_min_distance,
+        )
+        self._check_obstacles()
+        if self.target_policy is not None:
+            from needsrl.policies import POLICIES  # local: policies import this module
+
+            check(
+                self.target_policy in POLICIES,
+                "target_policy",
+                f"None or one of {sorted(POLICIES)}",
+                self.target_policy,
+            )
+        check(
+            self.render_pixels_per_metre > 0,
+            "render_pixels_per_metre",
+            "a number > 0",
+            self.render_pixels_per_metre,
+        )
+
+    def _check_obstacles(self) -> None:
+        if self.layout is not None:
+            half = self.arena_size / 2
+            for i, ob in enumerate(self.layout):
+                check(
+                    isinstance(ob, tuple) and len(ob) == 4,
+                    f"layout[{i}]",
+                    "(x, y, side, height)",
+                    ob,
+                )
+                x, y, side, height = ob
+                check(side > 0 and height > 0, f"layout[{i}]", "side > 0 and height > 0", ob)
+                check(
+                    abs(x) + side / 2 <= half and abs(y) + side / 2 <= half,
+                    f"layout[{i}]",
+                    f"an obstacle inside the arena [-{half}, {half}]^2",
+                    ob,
+                )
+                band = (self.flight_altitude - self.uav.radius, self.flight_altitude + self.uav.radius)
+                check(
+                    not band[0] <= height <= band[1],
+                    f"layout[{i}]",
+                    f"a height outside the UAV's flight band {band}",
+                    ob,
+                )
+            return
+        # The jittered grid gives each obstacle its own cell; the largest side plus the
+        # clearance of a ground robot must fit in that cell so that free space stays connected.
+        per_row = math.ceil(math.sqrt(self.n_obstacles)) if self.n_obstacles else 1
+        cell = self.arena_size / per_row
+        need = self.obstacle_side[1] + 2 * (self.ugv.radius + self.collision_distance)
+        max_fit = int((self.arena_size // need) ** 2)
+        check(
+            self.n_obstacles == 0 or cell >= need,
+            "n_obstacles",
+            f"at most {max_fit} obstacles of side up to {self.obstacle_side[1]} m in a "
+            f"{self.arena_size} m arena",
+            self.n_obstacles,
+        )
+
+    def robot(self, agent: str) -> RobotConfig:
+        """The RobotConfig of an agent id."""
+        return {UAV: self.uav, UGV: self.ugv, TARGET: self.target}[agent]
+
+    @property
+    def substeps(self) -> int:
+        """Bullet steps per decision step."""
+        return round(self.decision_dt / self.physics_dt)

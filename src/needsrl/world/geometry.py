@@ -1,0 +1,47 @@
+"""Planar geometry of axis-aligned square obstacles, vectorised over points and obstacles."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def point_box_distance(points: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Distance from each point ``[..., 2]`` to each box ``lo/hi [N, 2]``: ``[..., N]``.
+
+    Zero for a point inside a box.
+    """
+    p = points[..., None, :]
+    d = np.maximum(np.maximum(lo - p, p - hi), 0.0)
+    return np.sqrt((d * d).sum(-1))
+
+
+def wall_distance(points: np.ndarray, half: float) -> np.ndarray:
+    """Distance from each point ``[..., 2]`` to the four arena walls ``[..., 4]``."""
+    return np.concatenate([points + half, half - points], axis=-1)
+
+
+def segment_hits_box(p0: np.ndarray, p1: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Whether the segments ``p0 -> p1`` (``[..., 2]``) cross each box: ``[..., N]`` bool.
+
+    Slab test on the parametric segment ``p0 + t (p1 - p0)``, ``t`` in [0, 1].
+    """
+    d = (p1 - p0)[..., None, :]
+    o = p0[..., None, :]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = 1.0 / d
+        t0 = (lo - o) * inv
+        t1 = (hi - o) * inv
+    # A zero direction component: inside the slab for all t, or never.
+    parallel = d == 0
+    inside = (o >= lo) & (o <= hi)
+    tmin = np.where(parallel, np.where(inside, -np.inf, np.inf), np.minimum(t0, t1))
+    tmax = np.where(parallel, np.where(inside, np.inf, -np.inf), np.maximum(t0, t1))
+    enter = np.maximum(tmin.max(-1), 0.0)
+    leave = np.minimum(tmax.min(-1), 1.0)
+    return enter <= leave
+
+
+def rotation(heading: float) -> np.ndarray:
+    """2x2 matrix taking robot-frame (forward, left) vectors to the world frame."""
+    c, s = np.cos(heading), np.sin(heading)
+    return np.array([[c, -s], [s, c]])

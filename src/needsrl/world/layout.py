@@ -1,0 +1,115 @@
+"""Obstacle layouts: static axis-aligned squares of varying heights on a jittered grid."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from needsrl.world.config import EnvConfig
+from needsrl.world.geometry import point_box_distance, wall_distance
+
+
+@dataclass(frozen=True)
+class Layout:
+    """The static world: arena and obstacles, with cached box corners."""
+
+    arena_size: float
+    """Side of the square arena in metres (centred on the origin)."""
+    obstacles: np.ndarray
+    """``[N, 4]`` float64 rows of (x, y, side, height)."""
+    flight_altitude: float
+    """UAV altitude; obstacles taller than it are 'tall' and stop the UAV."""
+
+    @property
+    def half(self) -> float:
+        return self.arena_size / 2
+
+    @cached_property
+    def lo(self) -> np.ndarray:
+        return self.obstacles[:, :2] - self.obstacles[:, 2:3] / 2
+
+    @cached_property
+    def hi(self) -> np.ndarray:
+        return self.obstacles[:, :2] + self.obstacles[:, 2:3] / 2
+
+    @cached_property
+    def tall(self) -> np.ndarray:
+        """``[N]`` bool: obstacles that reach the UAV's flight band."""
+        return self.obstacles[:, 3] > self.flight_altitude
+
+    def clearance(self, points: np.ndarray, aerial: bool = False) -> np.ndarray:
+        """Distance from points ``[..., 2]`` to the nearest wall or obstacle of their layer.
+
+        ``aerial=True`` ignores obstacles lower than the flight altitude.
+        """
+        d = wall_distance(points, self.half).min(-1)
+        mask = self.tall if aerial else slice(None)
+        if len(self.obstacles[mask]):
+            d = np.minimum(d, point_box_distance(points, self.lo[mask], self.hi[mask]).min(-1))
+        return d
+
+
+def random_layout(config: EnvConfig, rng: np.random.Generator) -> Layout:
+    """Draw a layout: one obstacle per cell of a jittered grid (cells chosen at random)."""
+    n = config.n_obstacles
+    if n == 0:
+        return Layout(config.arena_size, np.zeros((0, 4)), config.flight_altitude)
+    per_row = math.ceil(math.sqrt(n))
+    cell = config.arena_size / per_row
+    cells = rng.choice(per_row * per_row, size=n, replace=False)
+    sides = rng.uniform(*config.obstacle_side, size=n)
+    tall = rng.random(n) < config.tall_fraction
+    heights = np.where(
+        tall,
+        rng.uniform(*config.tall_obstacle_height, size=n),
+        rng.uniform(*config.low_obstacle_height, size=n),
+    )
+    # Jitter keeps the square and a ground robot's passage inside its own grid cell.
+    margin = config.ugv.radius + config.collision_distance
+    slack = np.maximum(cell - sides - 2 * margin, 0.0)
+    jitter = (rng.random((n, 2)) - 0.5) * slack[:, None]
+    col, row = cells % per_row, cells // per_row
+    centres = -config.arena_size / 2 + (np.stack([col, row], 1) + 0.5) * cell + jitter
+    obstacles = np.column_stack([centres, sides, heights])
+    return Layout(config.arena_size, obstacles, config.flight_altitude)
+
+
+def fixed_layout(config: EnvConfig) -> Layout:
+    """The layout given in ``config.layout``."""
+    assert config.layout is not None
+    obstacles = np.array(config.layout, dtype=np.float64).reshape(-1, 4)
+    return Layout(config.arena_size, obstacles, config.flight_altitude)
+
+
+def sample_free_point(
+    layout: Layout,
+    rng: np.random.Generator,
+    clearance: float,
+    centre: np.ndarray | None = None,
+    distance: tuple[float, float] | None = None,
+    tries: int = 2000,
+) -> np.ndarray:
+    """A point with at least ``clearance`` to walls and all obstacles.
+
+    With ``centre`` and ``distance``, the point lies in that annulus around ``centre``.
+    Raises ``RuntimeError`` when no point is found (an over-full layout).
+    """
+    half = layout.half - clearance
+    batch = 64
+    for _ in range(max(1, tries // batch)):
+        if centre is None:
+            pts = rng.uniform(-half, half, size=(batch, 2))
+        else:
+            r = rng.uniform(*distance, size=batch)
+            a = rng.uniform(-np.pi, np.pi, size=batch)
+            pts = centre + np.stack([r * np.cos(a), r * np.sin(a)], 1)
+        ok = layout.clearance(pts) >= clearance
+        if ok.any():
+            return pts[np.argmax(ok)]
+    raise RuntimeError(
+        f"no free point with clearance {clearance} m found in {tries} tries; "
+        "use fewer or smaller obstacles"
+    )

@@ -75,7 +75,10 @@ def _coerce(annotation: Any, value: Any, field: str) -> Any:
         return tuple(_coerce(a, v, f"{field}[{i}]") for i, (a, v) in enumerate(zip(args, value)))
     if annotation is float:
         check(
-            isinstance(value, (int, float)) and not isinstance(value, bool), field, "a number", value
+            isinstance(value, (int, float)) and not isinstance(value, bool),
+            field,
+            "a number",
+            value,
         )
         return float(value)
     if annotation is int:
@@ -111,7 +114,9 @@ def apply_overrides(config: C, overrides: dict[str, Any]) -> C:
         parts = key.split(".")
         for part in parts[:-1]:
             if not isinstance(node.get(part), dict):
-                raise ValueError(f"{key}: {part!r} is not a nested config of {type(config).__name__}")
+                raise ValueError(
+                    f"{key}: {part!r} is not a nested config of {type(config).__name__}"
+                )
             node = node[part]
         if parts[-1] not in node:
             raise ValueError(

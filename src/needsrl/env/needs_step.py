@@ -1,4 +1,4 @@
-"""One step's ERG needs, shares and rewards of all three robots, from positions."""
+"""One step's ERG needs, shares and rewards of all robots in a batch of worlds."""
 
 from __future__ import annotations
 
@@ -8,89 +8,93 @@ import numpy as np
 
 from needsrl.needs import erg
 from needsrl.world.config import EnvConfig
-from needsrl.world.geometry import point_box_distance, wall_distance
-from needsrl.world.layout import Layout
+
+CONTACT_GAP = 0.01
+"""A robot whose clearance to a hazard is at most this (metres) is reported in contact."""
 
 
 @dataclass(frozen=True)
 class NeedsStep:
-    """Needs of (UAV, UGV, target) in ``ROBOTS`` order."""
+    """Needs of (UAV, UGV, target) in ``ROBOTS`` order, for ``B`` worlds."""
 
     needs: np.ndarray
-    """``[3, 3]`` raw (N_E, N_R, N_G) per robot."""
+    """``[B, 3, 3]`` raw (N_E, N_R, N_G) per robot."""
     shares: np.ndarray
-    """``[3, 3]`` need shares per robot (rows sum to 1)."""
+    """``[B, 3, 3]`` need shares per robot (rows sum to 1)."""
     rewards: np.ndarray
-    """``[3]`` rewards: Eq. 6 for UAV and UGV, Eq. 7 for the target."""
-    in_view: np.ndarray
-    """``[2]`` bool: the target is in the UAV's / UGV's view."""
-    tracked: bool
-    """The target is in view of at least one team robot."""
-    comm_link: bool
-    """UAV and UGV are within comm_range (they exchange maps and needs)."""
+    """``[B, 3]`` rewards: Eq. 6 for UAV and UGV, Eq. 7 for the target."""
+    in_contact: np.ndarray
+    """``[B, 3]`` bool: the robot touches a hazard (clearance <= CONTACT_GAP)."""
 
 
-def hazard_clearances(config: EnvConfig, layout: Layout, positions: np.ndarray) -> list[np.ndarray]:
-    """Gap from each robot's surface to every hazard it can hit (Eq. 1's ``dist``).
+class NeedsModel:
+    """Eqs. 1-7 over a batch; the per-robot constants are prepared once."""
 
-    UAV: walls and tall obstacles (it flies over low ones and above the ground robots).
-    UGV and target: walls, every obstacle, and each other.
-    """
-    half = layout.half
-    radii = np.array([config.uav.radius, config.ugv.radius, config.target.radius])
-    walls = wall_distance(positions, half) - radii[:, None]  # [3, 4]
-    if len(layout.obstacles):
-        boxes = point_box_distance(positions, layout.lo, layout.hi) - radii[:, None]  # [3, N]
-    else:
-        boxes = np.zeros((3, 0))
-    ground_gap = np.hypot(*(positions[1] - positions[2])) - radii[1] - radii[2]
-    return [
-        np.concatenate([walls[0], boxes[0][layout.tall]]),
-        np.concatenate([walls[1], boxes[1], [ground_gap]]),
-        np.concatenate([walls[2], boxes[2], [ground_gap]]),
-    ]
+    def __init__(self, config: EnvConfig) -> None:
+        self.config = config
+        robots = (config.uav, config.ugv, config.target)
+        self.radii = np.array([r.radius for r in robots])
+        self.weights = np.array([r.need_weights for r in robots])
+        self.team_range = np.array([config.uav.obs_range, config.ugv.obs_range])
+        self.team_best = np.array([config.uav.best_distance, config.ugv.best_distance])
+        # The other ground robot is a hazard for UGV and target, never for the UAV overhead.
+        self.robot_hazard = np.array([False, True, True])
 
+    def clearances(self, box_distance: np.ndarray, hits: np.ndarray, pos: np.ndarray) -> np.ndarray:
+        """``[B, 3, M + 1]`` gap from each robot's surface to each hazard (Eq. 1's dist).
 
-def compute_needs(
-    config: EnvConfig,
-    layout: Layout,
-    positions: np.ndarray,
-    destination: np.ndarray,
-    in_view: tuple[bool, bool],
-) -> NeedsStep:
-    """Eqs. 1-7 for one step; ``positions [3, 2]`` in ``ROBOTS`` order."""
-    uav, ugv, target = config.uav, config.ugv, config.target
-    existence = np.array(
-        [erg.existence_need(c, config.collision_distance) for c in hazard_clearances(config, layout, positions)]
-    )
-    team_d = float(np.hypot(*(positions[0] - positions[1])))
-    relatedness = erg.team_relatedness_need(team_d, config.comm_range, config.safety_distance)
-    to_target = np.hypot(*(positions[:2] - positions[2]).T)
-    growth_a = erg.team_growth_need(to_target[0], in_view[0], uav.obs_range, uav.best_distance)
-    growth_g = erg.team_growth_need(to_target[1], in_view[1], ugv.obs_range, ugv.best_distance)
-    target_r = erg.target_relatedness_need(np.array([growth_a, growth_g]))
-    target_g = erg.target_growth_need(np.hypot(*(destination - positions[2])), config.goal_scale)
-    needs = np.array(
-        [
-            [existence[0], relatedness, growth_a],
-            [existence[1], relatedness, growth_g],
-            [existence[2], target_r, target_g],
-        ]
-    )
-    weights = np.array([uav.need_weights, ugv.need_weights, target.need_weights])
-    shares = np.concatenate(
-        [
-            erg.need_shares(erg.team_deficits(needs[:2], config.safety_distance), weights[:2], config.share_floor),
-            erg.need_shares(erg.target_deficits(needs[2:]), weights[2:], config.share_floor),
-        ]
-    )
-    team_rewards = erg.needs_reward(needs[:2], weights[:2])
-    rewards = np.append(team_rewards, erg.target_reward(team_rewards.sum(), needs[2], weights[2]))
-    return NeedsStep(
-        needs=needs,
-        shares=shares,
-        rewards=rewards,
-        in_view=np.array(in_view),
-        tracked=bool(in_view[0] or in_view[1]),
-        comm_link=team_d < config.comm_range,
-    )
+        ``box_distance [B, 3, M]``: centre-to-box distances to obstacles and wall slabs;
+        ``hits [B, 3, M]``: which boxes a robot can hit (the UAV flies over low ones).
+        The last column is the other ground robot. A hazard a robot cannot hit has an
+        infinite gap.
+        """
+        boxes = np.where(hits, box_distance - self.radii[:, None], np.inf)
+        d = pos[:, 1] - pos[:, 2]
+        gap = np.sqrt((d * d).sum(-1)) - self.radii[1] - self.radii[2]  # [B]
+        robot = np.where(self.robot_hazard, gap[:, None], np.inf)  # [B, 3]
+        return np.concatenate([boxes, robot[..., None]], axis=2)
+
+    def __call__(
+        self,
+        clearances: np.ndarray,
+        team_distance: np.ndarray,
+        target_distance: np.ndarray,
+        in_view: np.ndarray,
+        destination_distance: np.ndarray,
+    ) -> NeedsStep:
+        """Needs, shares and rewards from the step's geometry.
+
+        ``clearances [B, 3, H]``; ``team_distance [B]`` UAV-UGV; ``target_distance [B, 2]``
+        UAV-target and UGV-target; ``in_view [B, 2]`` whether each sees the target;
+        ``destination_distance [B]`` target-destination.
+        """
+        cfg = self.config
+        b = len(team_distance)
+        growth = erg.team_growth_need(target_distance, in_view, self.team_range, self.team_best)
+        needs = np.empty((b, 3, 3))
+        needs[:, :, 0] = erg.existence_need(clearances, cfg.collision_distance)
+        needs[:, :2, 1] = erg.team_relatedness_need(
+            team_distance, cfg.comm_range, cfg.safety_distance
+        )[:, None]
+        needs[:, :2, 2] = growth
+        needs[:, 2, 1] = erg.target_relatedness_need(growth)
+        needs[:, 2, 2] = erg.target_growth_need(destination_distance, cfg.goal_scale)
+        deficits = np.concatenate(
+            [
+                erg.team_deficits(needs[:, :2], cfg.safety_distance),
+                erg.target_deficits(needs[:, 2:]),
+            ],
+            axis=1,
+        )
+        shares = erg.need_shares(deficits, self.weights, cfg.share_floor)
+        rewards = erg.needs_reward(needs, self.weights)
+        # Eq. 7: the target's reward also carries the negated team total.
+        rewards[:, 2] = erg.target_reward(
+            rewards[:, 0] + rewards[:, 1], needs[:, 2], self.weights[2]
+        )
+        return NeedsStep(
+            needs=needs,
+            shares=shares,
+            rewards=rewards,
+            in_contact=clearances.min(-1) <= CONTACT_GAP,
+        )

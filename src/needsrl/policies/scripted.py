@@ -160,7 +160,9 @@ def make_policy(policy: str | Policy) -> Policy:
     if callable(policy):
         return policy
     if policy not in POLICIES:
-        raise ValueError(f"policy: got {policy!r}; allowed: one of {sorted(POLICIES)} or a callable")
+        raise ValueError(
+            f"policy: got {policy!r}; allowed: one of {sorted(POLICIES)} or a callable"
+        )
     return POLICIES[policy]()
 
 

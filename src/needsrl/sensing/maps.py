@@ -1,7 +1,9 @@
 """One-hot semantic maps in each robot's own frame (paper: "Robot observations").
 
-Maps are computed in NumPy from a fine raster of the same layout that built the Bullet
-bodies; ``tests/test_sensing.py`` checks them against Bullet's own ``rayTestBatch``.
+Maps are exact: cells are classified by point-in-box tests and occlusion by segment-box
+tests against the obstacles near the robot, computed in NumPy from the layout that built
+the Bullet bodies; ``tests/test_sensing.py`` checks them against Bullet's own
+``rayTestBatch``.
 
 A map is ``[C, H, W]`` with rows along the robot's forward axis and columns along its left
 axis (row index grows forward, column index grows to the left).
@@ -17,51 +19,35 @@ axis (row index grows forward, column index grows to the left).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from needsrl.world.config import RobotConfig
-from needsrl.world.geometry import rotation
+from needsrl.world.geometry import rotation, segment_hits_box
 from needsrl.world.layout import Layout
 
 FREE, LOW_OBSTACLE, TALL_OBSTACLE, TEAM_ROBOT, TARGET_ROBOT, UNKNOWN = range(6)
 CHANNELS = ("free", "low_obstacle", "tall_obstacle", "team_robot", "target", "unknown")
 N_CHANNELS = len(CHANNELS)
-RASTER_RES = 0.05
-"""Metres per raster cell; well below every map cell, so lookups are near-exact."""
-LOS_STEP = 0.1
-"""Spacing in metres of the samples along a line-of-sight ray."""
 _EYE = np.eye(N_CHANNELS, dtype=np.uint8)
 
 
-class Raster:
-    """Terrain codes (FREE, LOW_OBSTACLE, TALL_OBSTACLE) of a layout on a fine grid.
+def terrain_boxes(layout: Layout, pad: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(lo [M, 2], hi [M, 2], codes [M])``: the obstacles (LOW/TALL), then 4 wall slabs.
 
-    The grid extends ``pad`` metres past the walls, filled with TALL_OBSTACLE (walls are
-    taller than any robot), so views that cross a wall need no special case.
+    The wall slabs are TALL and reach ``pad`` metres past the arena, as the Bullet walls do,
+    so a view that crosses a wall needs no special case.
     """
-
-    def __init__(self, layout: Layout, pad: float) -> None:
-        self.origin = -layout.half - pad
-        n = int(np.ceil((layout.arena_size + 2 * pad) / RASTER_RES))
-        self.n = n
-        grid = np.full((n, n), TALL_OBSTACLE, dtype=np.uint8)  # [ix, iy]
-        a, b = self._index(np.array([-layout.half, layout.half]))
-        grid[a:b, a:b] = FREE
-        lo, hi = layout.lo, layout.hi
-        for k in range(len(layout.obstacles)):
-            (x0, y0), (x1, y1) = self._index(lo[k]), self._index(hi[k])
-            code = TALL_OBSTACLE if layout.tall[k] else LOW_OBSTACLE
-            grid[x0:x1, y0:y1] = np.maximum(grid[x0:x1, y0:y1], code)
-        self.grid = grid
-
-    def _index(self, xy: np.ndarray) -> np.ndarray:
-        return np.rint((xy - self.origin) / RASTER_RES).astype(np.int64)
-
-    def lookup(self, points: np.ndarray) -> np.ndarray:
-        """Terrain code at each point ``[..., 2]``."""
-        idx = np.floor((points - self.origin) * (1.0 / RASTER_RES)).astype(np.intp)
-        np.clip(idx, 0, self.n - 1, out=idx)
-        return self.grid[idx[..., 0], idx[..., 1]]
+    h, e = layout.half, layout.half + pad
+    walls_lo = np.array([[-e, -e], [h, -e], [-e, -e], [-e, h]])
+    walls_hi = np.array([[-h, e], [e, e], [e, -h], [e, e]])
+    lo = np.concatenate([layout.lo, walls_lo])
+    hi = np.concatenate([layout.hi, walls_hi])
+    codes = np.concatenate(
+        [np.where(layout.tall, TALL_OBSTACLE, LOW_OBSTACLE), [TALL_OBSTACLE] * 4]
+    )
+    return lo, hi, codes.astype(np.uint8)
 
 
 class MapSensor:
@@ -86,61 +72,88 @@ class MapSensor:
             visible &= np.abs(np.arctan2(left, fwd)) <= np.radians(robot.fov_deg) / 2 + 1e-9
         self.cell_index = np.flatnonzero(visible)
         self.cells = local.reshape(-1, 2)[self.cell_index]  # [K, 2] robot frame
-        if not top_down:
-            # Samples along each ray, stopping half a cell before the cell centre.
-            n_samples = max(1, int(np.ceil(robot.obs_range / LOS_STEP)))
-            t = (np.arange(n_samples) + 0.5) * LOS_STEP  # distance along the ray
-            d = np.hypot(*self.cells.T)[:, None]
-            self.ray_mask = t[None, :] < d - self.cell / 2  # [K, S]
-            unit = self.cells / np.maximum(d, 1e-9)
-            self.samples = unit[:, None, :] * t[None, :, None]  # [K, S, 2]
+        dist = np.hypot(self.cells[:, 0], self.cells[:, 1])
+        # Rays stop half a cell short of the cell centre: the cell's own box does not hide it.
+        keep = np.maximum(dist - self.cell / 2, 0.0) / np.maximum(dist, 1e-9)
+        self.ray_ends = self.cells * keep[:, None]  # [K, 2]
+        self.reach = float(dist.max()) + self.cell
+        template = np.full(fwd.size, UNKNOWN, dtype=np.uint8)
+        template[self.cell_index] = FREE
+        self.template = template.reshape(self.shape)
+        self.outside = self.template == UNKNOWN
 
-    def terrain(self, raster: Raster, position: np.ndarray, heading: float) -> np.ndarray:
-        """Category codes ``[H, W]`` (FREE/LOW/TALL/UNKNOWN), without robots."""
+    def terrain(
+        self,
+        lo: np.ndarray,
+        hi: np.ndarray,
+        box_codes: np.ndarray,
+        position: np.ndarray,
+        heading: float,
+    ) -> np.ndarray:
+        """Category codes ``[H, W]`` (FREE/LOW/TALL/UNKNOWN), without robots.
+
+        ``lo, hi [M, 2]`` and ``box_codes [M]``: the terrain boxes (``terrain_boxes``); only
+        those within ``self.reach`` of the robot matter, and passing just those is faster.
+        """
+        if len(lo) == 0:
+            return self.template.copy()
+        if self.top_down:
+            codes = np.full(self.shape, FREE, dtype=np.uint8)
+            self.stamp_top_down(codes, lo, hi, box_codes, position)
+            codes[self.outside] = UNKNOWN
+            return codes
         rot = rotation(heading)
-        world = position + self.cells @ rot.T
-        seen = raster.lookup(world)
-        if not self.top_down:
-            along = raster.lookup(position + self.samples @ rot.T)
-            blocked = ((along != FREE) & self.ray_mask).any(1)
-            seen = np.where(blocked, UNKNOWN, seen)
-        codes = np.full(self.shape[0] * self.shape[1], UNKNOWN, dtype=np.uint8)
+        world = position + self.cells @ rot.T  # [K, 2]
+        inside = ((world[:, None, :] >= lo) & (world[:, None, :] <= hi)).all(-1)  # [K, M]
+        seen = np.where(inside, box_codes, FREE).max(1).astype(np.uint8)
+        blocked = segment_hits_box(position, position + self.ray_ends @ rot.T, lo, hi)
+        seen[blocked.any(1)] = UNKNOWN
+        codes = self.template.copy().reshape(-1)
         codes[self.cell_index] = seen
         return codes.reshape(self.shape)
 
-    def cell_of(self, position: np.ndarray, heading: float, point: np.ndarray) -> tuple[int, int] | None:
+    def stamp_top_down(
+        self,
+        out: np.ndarray,
+        lo: np.ndarray,
+        hi: np.ndarray,
+        box_codes: np.ndarray,
+        position: np.ndarray,
+    ) -> None:
+        """Raise ``out [H, W]`` to each box's code over the cells whose centres it covers.
+
+        The top-down grid is world-aligned, so those cells form an index rectangle and each
+        box is one slice assignment (exact, no sampling).
+        """
+        h, cell, n = self.half_cells, self.cell, self.shape[0]
+        px, py = float(position[0]), float(position[1])
+        for k in range(len(lo)):
+            r0 = max(math.ceil((lo[k, 0] - px) / cell) + h, 0)
+            r1 = min(math.floor((hi[k, 0] - px) / cell) + h, n - 1)
+            c0 = max(math.ceil((lo[k, 1] - py) / cell) + h, 0)
+            c1 = min(math.floor((hi[k, 1] - py) / cell) + h, n - 1)
+            if r0 <= r1 and c0 <= c1:
+                block = out[r0 : r1 + 1, c0 : c1 + 1]
+                np.maximum(block, box_codes[k], out=block)
+
+    def cell_of(
+        self, position: np.ndarray, heading: float, point: np.ndarray
+    ) -> tuple[int, int] | None:
         """``(row, col)`` of the map cell containing ``point``, or None outside the map."""
-        fwd, left = rotation(heading).T @ (point - position)
+        dx, dy = float(point[0] - position[0]), float(point[1] - position[1])
+        c, s = math.cos(heading), math.sin(heading)
+        fwd, left = c * dx + s * dy, -s * dx + c * dy
         h = self.half_cells
-        col = int(np.floor(left / self.cell + 0.5)) + h
+        col = math.floor(left / self.cell + 0.5) + h
         if self.top_down:
-            row = int(np.floor(fwd / self.cell + 0.5)) + h
+            row = math.floor(fwd / self.cell + 0.5) + h
         else:
-            row = int(np.floor(fwd / self.cell))
+            row = math.floor(fwd / self.cell)
         if 0 <= row < self.shape[0] and 0 <= col < self.shape[1]:
             return row, col
         return None
 
-    def observe(
-        self,
-        raster: Raster,
-        position: np.ndarray,
-        heading: float,
-        seen_robots: list[tuple[np.ndarray, int]],
-    ) -> np.ndarray:
-        """The one-hot map ``uint8 [C, H, W]``.
-
-        ``seen_robots``: ``(position, channel)`` of each robot this one sees (decided by the
-        caller from exact geometry); each marks the cell it stands in.
-        """
-        codes = self.terrain(raster, position, heading)
-        for point, channel in seen_robots:
-            rc = self.cell_of(position, heading, point)
-            if rc is not None:
-                codes[rc] = channel
-        return one_hot(codes)
-
 
 def one_hot(codes: np.ndarray) -> np.ndarray:
-    """``[H, W]`` category codes -> ``uint8 [C, H, W]`` one-hot map."""
-    return np.ascontiguousarray(_EYE[codes].transpose(2, 0, 1))
+    """``[..., H, W]`` category codes -> ``uint8 [..., C, H, W]`` one-hot maps."""
+    return np.ascontiguousarray(np.moveaxis(_EYE[codes], -1, -3))

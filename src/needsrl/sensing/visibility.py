@@ -2,38 +2,40 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from needsrl.world.config import RobotConfig
 from needsrl.world.geometry import segment_hits_box
-from needsrl.world.layout import Layout
 
 
 def can_see(
-    layout: Layout,
     robot: RobotConfig,
     top_down: bool,
     position: np.ndarray,
     heading: float,
     point: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
 ) -> bool:
     """Whether a robot at ``position`` sees a ground robot at ``point``.
 
     Top-down (UAV): within ``obs_range`` horizontally; looking down, nothing occludes.
     Front view (UGV, target): within ``obs_range``, inside the field of view around
-    ``heading``, and no obstacle (low or tall) crosses the line between the two.
+    ``heading``, and none of the boxes ``lo/hi [M, 2]`` (obstacles, low or tall, near the
+    robot) crosses the line between the two.
     """
-    delta = point - position
-    dist = float(np.hypot(*delta))
+    dx, dy = float(point[0] - position[0]), float(point[1] - position[1])
+    dist = math.hypot(dx, dy)
     if dist > robot.obs_range:
         return False
     if top_down:
         return True
     if dist > 1e-9:
-        bearing = np.arctan2(delta[1], delta[0]) - heading
-        bearing = (bearing + np.pi) % (2 * np.pi) - np.pi
-        if abs(bearing) > np.radians(robot.fov_deg) / 2:
+        bearing = (math.atan2(dy, dx) - heading + math.pi) % (2 * math.pi) - math.pi
+        if abs(bearing) > math.radians(robot.fov_deg) / 2:
             return False
-    if len(layout.obstacles) == 0:
+    if len(lo) == 0:
         return True
-    return not bool(segment_hits_box(position, point, layout.lo, layout.hi).any())
+    return not bool(segment_hits_box(position, point, lo, hi).any())

@@ -94,7 +94,7 @@ class EnvConfig:
     """The UAV's fixed flight altitude in metres."""
     decision_dt: float = 0.1
     """Seconds per decision step (one env step)."""
-    physics_dt: float = 0.025
+    physics_dt: float = 0.05
     """Seconds per Bullet step; must divide decision_dt."""
     max_steps: int = 100
     """Decision steps before truncation (the paper's 100-step test episode)."""
@@ -223,7 +223,10 @@ class EnvConfig:
                     f"an obstacle inside the arena [-{half}, {half}]^2",
                     ob,
                 )
-                band = (self.flight_altitude - self.uav.radius, self.flight_altitude + self.uav.radius)
+                band = (
+                    self.flight_altitude - self.uav.radius,
+                    self.flight_altitude + self.uav.radius,
+                )
                 check(
                     not band[0] <= height <= band[1],
                     f"layout[{i}]",

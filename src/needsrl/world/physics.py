@@ -1,10 +1,11 @@
 """The Bullet side of the world: one ``p.DIRECT`` client per environment.
 
-Robots are frictionless spheres driven by velocity commands, obstacles and walls are static
-boxes; Bullet's contact solver keeps every robot out of obstacles, walls and each other.
-Gravity is off: ground robots roll at ``z = radius`` and the UAV flies at a fixed altitude,
-both held by a vertical velocity term, so an obstacle stops the UAV exactly when its top
-reaches the UAV's flight band (``EnvConfig`` keeps obstacle heights out of that band).
+Robots are frictionless spheres driven by velocity commands; obstacles and walls are one
+static compound body of boxes. Bullet's contact solver keeps every robot out of obstacles,
+walls and each other. Gravity is off: ground robots roll at ``z = radius`` and the UAV flies
+at a fixed altitude, both held by a vertical velocity term, so an obstacle stops the UAV
+exactly when its top reaches the UAV's flight band (``EnvConfig`` keeps obstacle heights out
+of that band).
 """
 
 from __future__ import annotations
@@ -15,6 +16,9 @@ import pybullet as p
 from needsrl.world.config import ROBOTS, UAV, EnvConfig
 from needsrl.world.layout import Layout
 
+REBUILD_EVERY = 32
+"""Static-body swaps between two full rebuilds of a client (see ``BulletWorld.build``)."""
+
 
 class BulletWorld:
     """Bodies of one layout and the three robots in a private Bullet client."""
@@ -23,97 +27,120 @@ class BulletWorld:
         self.config = config
         self.client = p.connect(p.DIRECT)
         self.robot_ids: dict[str, int] = {}
-        self.obstacle_ids: list[int] = []
-        self.wall_ids: list[int] = []
-        self._z = np.array([self._altitude(a) for a in ROBOTS])
+        self.static_id = -1
+        self._swaps = 0
+        self._altitudes = np.array(
+            [config.flight_altitude if a == UAV else config.robot(a).radius for a in ROBOTS]
+        )
 
-    def _altitude(self, agent: str) -> float:
-        return self.config.flight_altitude if agent == UAV else self.config.robot(agent).radius
+    def build(
+        self, layout: Layout, positions: np.ndarray, wall_thickness: float, rebuild: bool = True
+    ) -> None:
+        """Set up ``layout`` with robots at ``positions [3, 2]``.
 
-    def build(self, layout: Layout, positions: np.ndarray) -> None:
-        """Rebuild the simulation for ``layout`` with robots at ``positions [3, 2]``."""
+        ``rebuild=True`` resets the whole simulation (bit-reproducible from here on);
+        ``False`` swaps only the static body and teleports the robots (4x faster). Bullet
+        frees a removed body's memory only in ``resetSimulation``, so every
+        ``REBUILD_EVERY``-th swap rebuilds anyway, bounding that memory. Walls are slabs
+        ``wall_thickness`` thick outside the arena, as in the cameras' terrain model.
+        """
         c = self.client
-        p.resetSimulation(physicsClientId=c)
-        p.setGravity(0, 0, 0, physicsClientId=c)
-        p.setTimeStep(self.config.physics_dt, physicsClientId=c)
-        p.setPhysicsEngineParameter(deterministicOverlappingPairs=1, physicsClientId=c)
-        half, wall_h = layout.half, self.config.wall_height
-        t = 0.5  # wall thickness
-        self.wall_ids = [
-            self._box([x, y, wall_h / 2], [hx, hy, wall_h / 2])
-            for x, y, hx, hy in [
-                (-half - t, 0, t, half + 2 * t),
-                (half + t, 0, t, half + 2 * t),
-                (0, -half - t, half + 2 * t, t),
-                (0, half + t, half + 2 * t, t),
-            ]
-        ]
-        self.obstacle_ids = [
-            self._box([x, y, h / 2], [s / 2, s / 2, h / 2]) for x, y, s, h in layout.obstacles
-        ]
-        self.robot_ids = {}
-        for i, agent in enumerate(ROBOTS):
-            shape = p.createCollisionShape(
-                p.GEOM_SPHERE, radius=self.config.robot(agent).radius, physicsClientId=c
-            )
-            body = p.createMultiBody(
-                1.0,
-                shape,
-                basePosition=[positions[i, 0], positions[i, 1], self._z[i]],
+        self._swaps = 0 if rebuild else self._swaps + 1
+        if rebuild or not self.robot_ids or self._swaps >= REBUILD_EVERY:
+            self._swaps = 0
+            p.resetSimulation(physicsClientId=c)
+            p.setGravity(0, 0, 0, physicsClientId=c)
+            # One stepSimulation call is one decision step, split by Bullet into substeps.
+            p.setPhysicsEngineParameter(
+                fixedTimeStep=self.config.decision_dt,
+                numSubSteps=self.config.substeps,
+                deterministicOverlappingPairs=1,
                 physicsClientId=c,
             )
-            self._frictionless(body)
-            self.robot_ids[agent] = body
+            self.robot_ids = {}
+            for i, agent in enumerate(ROBOTS):
+                shape = p.createCollisionShape(
+                    p.GEOM_SPHERE, radius=self.config.robot(agent).radius, physicsClientId=c
+                )
+                body = p.createMultiBody(
+                    1.0, shape, basePosition=[*positions[i], self._altitudes[i]], physicsClientId=c
+                )
+                self._frictionless(body)
+                self.robot_ids[agent] = body
+        else:
+            p.removeBody(self.static_id, physicsClientId=c)
+            for i, agent in enumerate(ROBOTS):
+                body = self.robot_ids[agent]
+                p.resetBasePositionAndOrientation(
+                    body, [*positions[i], self._altitudes[i]], [0, 0, 0, 1], physicsClientId=c
+                )
+                p.resetBaseVelocity(body, [0, 0, 0], [0, 0, 0], physicsClientId=c)
+        self._build_static(layout, wall_thickness)
 
-    def _box(self, centre: list[float], half_extents: list[float]) -> int:
-        shape = p.createCollisionShape(
-            p.GEOM_BOX, halfExtents=half_extents, physicsClientId=self.client
+    def _build_static(self, layout: Layout, wall_thickness: float) -> None:
+        half, wall_h, t = layout.half, self.config.wall_height, wall_thickness / 2
+        extents, centres = [], []
+        for x, y, hx, hy in [
+            (-half - t, 0, t, half + 2 * t),
+            (half + t, 0, t, half + 2 * t),
+            (0, -half - t, half + 2 * t, t),
+            (0, half + t, half + 2 * t, t),
+        ]:
+            extents.append([hx, hy, wall_h / 2])
+            centres.append([x, y, wall_h / 2])
+        for x, y, s, h in layout.obstacles:
+            extents.append([s / 2, s / 2, h / 2])
+            centres.append([x, y, h / 2])
+        c = self.client
+        shape = p.createCollisionShapeArray(
+            [p.GEOM_BOX] * len(extents),
+            halfExtents=extents,
+            collisionFramePositions=centres,
+            physicsClientId=c,
         )
-        body = p.createMultiBody(0, shape, basePosition=centre, physicsClientId=self.client)
-        self._frictionless(body)
-        return body
+        self.static_id = p.createMultiBody(0, shape, physicsClientId=c)
+        self._frictionless(self.static_id)
 
     def _frictionless(self, body: int) -> None:
-        # Frictionless contacts let a robot slide along an obstacle instead of sticking to it.
+        # Frictionless, undamped: a free robot moves exactly at its command and slides along
+        # an obstacle instead of sticking to it.
         p.changeDynamics(
-            body, -1, lateralFriction=0.0, restitution=0.0, physicsClientId=self.client
+            body,
+            -1,
+            lateralFriction=0.0,
+            restitution=0.0,
+            linearDamping=0.0,
+            angularDamping=0.0,
+            physicsClientId=self.client,
         )
 
     def step(self, velocities: np.ndarray, z: np.ndarray) -> np.ndarray:
-        """Drive robots at planar ``velocities [3, 2]`` for one decision step.
+        """Drive robots at planar ``velocities [3, 2]`` (m/s) for one decision step.
 
         ``z [3]`` are the current heights; a vertical term pulls each back to its altitude.
-        Returns the new positions ``[3, 3]``.
+        The command is set once per decision step; inside it, a contact removes the
+        component into the obstacle and the robot slides along it. Returns positions ``[3, 3]``.
         """
         c = self.client
-        dt = self.config.decision_dt
-        vz = (self._z - z) / dt
-        ids = [self.robot_ids[a] for a in ROBOTS]
-        for _ in range(self.config.substeps):
-            # Re-imposed every physics step: the velocity command is a setpoint, contacts
-            # only remove its component into an obstacle for that step.
-            for i, body in enumerate(ids):
-                p.resetBaseVelocity(
-                    body,
-                    (velocities[i, 0], velocities[i, 1], vz[i]),
-                    (0.0, 0.0, 0.0),
-                    physicsClientId=c,
-                )
-            p.stepSimulation(physicsClientId=c)
+        vz = (self._altitudes - z) / self.config.decision_dt
+        for i, agent in enumerate(ROBOTS):
+            p.resetBaseVelocity(
+                self.robot_ids[agent],
+                (velocities[i, 0], velocities[i, 1], vz[i]),
+                (0.0, 0.0, 0.0),
+                physicsClientId=c,
+            )
+        p.stepSimulation(physicsClientId=c)
         return self.positions()
 
     def positions(self) -> np.ndarray:
         """Robot positions ``[3, 3]`` in the order of ``ROBOTS``."""
         c = self.client
         return np.array(
-            [p.getBasePositionAndOrientation(self.robot_ids[a], physicsClientId=c)[0] for a in ROBOTS]
-        )
-
-    def in_contact(self) -> np.ndarray:
-        """``[3]`` bool: whether each robot touches anything (Bullet's contact points)."""
-        c = self.client
-        return np.array(
-            [len(p.getContactPoints(bodyA=self.robot_ids[a], physicsClientId=c)) > 0 for a in ROBOTS]
+            [
+                p.getBasePositionAndOrientation(self.robot_ids[a], physicsClientId=c)[0]
+                for a in ROBOTS
+            ]
         )
 
     def ray_test(self, starts: np.ndarray, ends: np.ndarray) -> list[tuple]:

@@ -1,0 +1,327 @@
+"""B tracking worlds stepped together: Bullet per world, NumPy batched over worlds.
+
+The PettingZoo env is this core with ``B = 1``; the in-process vector env is the core with
+``B = N``. All geometry (distances, line of sight, needs, vectors) runs as one set of
+array operations over the batch; only Bullet calls and the per-world map stamping loop.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from needsrl.env import spaces as S
+from needsrl.env.needs_step import NeedsModel
+from needsrl.policies import Policy, make_policy, reset_policy
+from needsrl.policies.scripted import POLICIES
+from needsrl.sensing.maps import (
+    TARGET_ROBOT,
+    TEAM_ROBOT,
+    UNKNOWN,
+    MapSensor,
+    one_hot,
+    terrain_boxes,
+)
+from needsrl.world.config import ROBOTS, TARGET, TEAM, UAV, UGV, EnvConfig
+from needsrl.world.geometry import point_box_distance, segment_hits_box
+from needsrl.world.layout import Layout, fixed_layout, random_layout, sample_free_point
+from needsrl.world.physics import BulletWorld
+from needsrl.world.state import WorldState
+
+iA, iG, iT = (ROBOTS.index(a) for a in (UAV, UGV, TARGET))
+
+
+@dataclass
+class Batch:
+    """What one reset or step returns for all worlds, keyed by agent id."""
+
+    obs: dict[str, dict[str, np.ndarray]]
+    """Per agent, each observation key stacked over worlds: ``[B, ...]``."""
+    rewards: dict[str, np.ndarray]
+    """Per agent ``[B]`` float rewards."""
+    infos: dict[str, dict[str, np.ndarray]]
+    """Per agent, each info key stacked over worlds: ``[B, ...]``."""
+    done: np.ndarray
+    """``[B]`` bool: the episode reached ``max_steps`` (truncation) at this step."""
+
+
+class TrackingCore:
+    """State and dynamics of ``num_envs`` tracking worlds."""
+
+    def __init__(
+        self, config: EnvConfig, num_envs: int = 1, target_policy: str | Policy | None = None
+    ) -> None:
+        self.config = cfg = config
+        self.num_envs = num_envs
+        policy = target_policy if target_policy is not None else cfg.target_policy
+        # Named policies keep per-episode state, so each world gets its own instance.
+        self.policies: list[Policy] | None = None
+        if policy is not None:
+            self.policies = [make_policy(policy) for _ in range(num_envs)]
+            if not isinstance(policy, str) or policy not in POLICIES:
+                self.policies = [self.policies[0]] * num_envs
+        self.agents = list(TEAM) if self.policies else list(ROBOTS)
+        self.sensors = {
+            UAV: MapSensor(cfg.uav, top_down=True),
+            UGV: MapSensor(cfg.ugv, top_down=False),
+            TARGET: MapSensor(cfg.target, top_down=False),
+        }
+        self.reach = np.array([self.sensors[a].reach for a in ROBOTS])
+        self.pad = max(r.obs_range for r in (cfg.uav, cfg.ugv, cfg.target)) + 2.0
+        self.needs_model = NeedsModel(cfg)
+        self.max_speed = np.array([[cfg.robot(a).max_speed] * 2 for a in ROBOTS])
+        self.physics = [BulletWorld(cfg) for _ in range(num_envs)]
+        self.rngs: list[np.random.Generator | None] = [None] * num_envs
+        self.layouts: list[Layout | None] = [None] * num_envs
+        n_boxes = S.max_hazards(cfg) - 1
+        b = num_envs
+        self.lo, self.hi = np.zeros((b, n_boxes, 2)), np.zeros((b, n_boxes, 2))
+        self.box_codes = np.zeros((b, n_boxes), np.uint8)
+        self.hits = np.ones((b, 3, n_boxes), bool)
+        self.n_obstacles = n_boxes - 4
+        self.pos = np.zeros((b, 3, 2))
+        self.z = np.zeros((b, 3))
+        self.heading = np.zeros((b, 3))
+        self.last_action = np.zeros((b, 3, 2))
+        self.destination = np.zeros((b, 2))
+        self.steps = np.zeros(b, np.int64)
+        self.tracked_steps = np.zeros(b, np.int64)
+        self.trails = np.zeros((b, cfg.max_steps + 1, 3, 2))
+
+    # --- episodes -------------------------------------------------------------------------
+    def reset(self, index: int, seed: int | None = None) -> None:
+        """Start a new episode in world ``index``; a seed restarts its random stream."""
+        cfg = self.config
+        if seed is not None or self.rngs[index] is None:
+            self.rngs[index] = np.random.default_rng(seed)
+        rng = self.rngs[index]
+        if cfg.layout is None or self.layouts[index] is None:
+            layout = random_layout(cfg, rng) if cfg.layout is None else fixed_layout(cfg)
+            self.layouts[index] = layout
+            lo, hi, codes = terrain_boxes(layout, self.pad)
+            self.lo[index], self.hi[index], self.box_codes[index] = lo, hi, codes
+            self.hits[index, 0] = np.append(layout.tall, [True] * 4)
+        layout = self.layouts[index]
+        self._spawn(index, layout, rng)
+        self.physics[index].build(layout, self.pos[index], 2 * self.pad, rebuild=seed is not None)
+        if self.policies is not None:
+            reset_policy(self.policies[index], np.random.default_rng(rng.integers(2**63)))
+        self.steps[index] = 0
+        self.tracked_steps[index] = 0
+        self.trails[index, 0] = self.pos[index]
+
+    def _spawn(self, b: int, layout: Layout, rng: np.random.Generator) -> None:
+        cfg = self.config
+        margin = cfg.ugv.radius + cfg.collision_distance
+        for _ in range(100):
+            uav = sample_free_point(layout, rng, margin)
+            ugv = sample_free_point(layout, rng, margin, uav, cfg.team_spawn_distance)
+            target = sample_free_point(layout, rng, margin, uav, cfg.target_spawn_distance)
+            if math.hypot(*(target - ugv)) >= 2 * margin:
+                break
+        for _ in range(100):
+            dest = sample_free_point(layout, rng, margin)
+            if math.hypot(*(dest - target)) >= cfg.destination_min_distance:
+                break
+        self.pos[b] = np.stack([uav, ugv, target])
+        self.z[b] = [cfg.flight_altitude, cfg.ugv.radius, cfg.target.radius]
+        self.heading[b] = [0.0, *rng.uniform(-np.pi, np.pi, size=2)]
+        self.destination[b] = dest
+        self.last_action[b] = 0.0
+
+    def step(self, actions: np.ndarray) -> Batch:
+        """Advance every world by one decision step; ``actions [B, 3, 2]`` in [-1, 1].
+
+        The target's row is ignored when a scripted policy drives it.
+        """
+        actions = np.clip(actions, -1.0, 1.0)
+        if self.policies is not None:
+            for b, policy in enumerate(self.policies):
+                a = np.asarray(policy(self.world_state(b), TARGET), dtype=np.float64)
+                if a.shape != (2,) or not np.isfinite(a).all():
+                    raise ValueError(f"target_policy returned {a!r}; expected 2 finite numbers")
+                actions[b, iT] = np.clip(a, -1.0, 1.0)
+        self.last_action = actions
+        velocity = actions * self.max_speed
+        # Ground robots face their direction of motion (their front camera turns with it).
+        moving = np.hypot(velocity[..., 0], velocity[..., 1]) > 1e-6
+        moving[:, iA] = False
+        self.heading = np.where(
+            moving, np.arctan2(velocity[..., 1], velocity[..., 0]), self.heading
+        )
+        for b, world in enumerate(self.physics):
+            pos3 = world.step(velocity[b], self.z[b])
+            self.pos[b], self.z[b] = pos3[:, :2], pos3[:, 2]
+        self.steps += 1
+        self.trails[np.arange(self.num_envs), np.minimum(self.steps, self.config.max_steps)] = (
+            self.pos
+        )
+        batch = self.observe()
+        self.tracked_steps += batch.infos[self.agents[0]]["tracked"]
+        batch.done = self.steps >= self.config.max_steps
+        if batch.done.any():
+            success = self.tracked_steps == self.steps
+            fraction = self.tracked_steps / np.maximum(self.steps, 1)
+            for info in batch.infos.values():
+                info["success"] = success & batch.done
+                info["tracked_fraction"] = fraction
+        return batch
+
+    # --- observation ----------------------------------------------------------------------
+    def _front_sees(self, i: int, j: int) -> np.ndarray:
+        """``[B]`` bool: ground robot ``i`` sees ground robot ``j`` (range, FOV, no occluder)."""
+        robot = self.config.robot(ROBOTS[i])
+        p, q = self.pos[:, i], self.pos[:, j]
+        d = q - p
+        dist = np.hypot(d[:, 0], d[:, 1])
+        bearing = (np.arctan2(d[:, 1], d[:, 0]) - self.heading[:, i] + np.pi) % (2 * np.pi) - np.pi
+        ok = (dist <= robot.obs_range) & (
+            (np.abs(bearing) <= math.radians(robot.fov_deg) / 2) | (dist < 1e-9)
+        )
+        if self.n_obstacles and ok.any():
+            n = self.n_obstacles
+            ok &= ~segment_hits_box(p, q, self.lo[:, :n], self.hi[:, :n]).any(-1)
+        return ok
+
+    def observe(self) -> Batch:
+        """Observations, rewards and infos of the current state of every world."""
+        cfg, p, h = self.config, self.pos, self.heading
+        box_d = point_box_distance(p, self.lo[:, None], self.hi[:, None])  # [B, 3, M]
+        near = box_d <= self.reach[None, :, None]
+        d = p[:, :2] - p[:, 2:3]
+        to_target = np.hypot(d[..., 0], d[..., 1])  # [B, 2]
+        team_d = np.hypot(*(p[:, iA] - p[:, iG]).T)  # [B]
+        uav_sees = np.stack([to_target[:, 0], team_d], 1) <= cfg.uav.obs_range  # target, UGV
+        ugv_sees_t = self._front_sees(iG, iT)
+        target_sees_ugv = self._front_sees(iT, iG)
+        in_view = np.stack([uav_sees[:, 0], ugv_sees_t], 1)
+        dest_d = np.hypot(*(self.destination - p[:, iT]).T)
+        n = self.needs_model(
+            self.needs_model.clearances(box_d, self.hits, p), team_d, to_target, in_view, dest_d
+        )
+        comm_link = team_d < cfg.comm_range
+        tracked = in_view.any(1)
+        # Ground cameras look ahead at ground level, so they never see the UAV overhead.
+        seen = {
+            UAV: [(iG, TEAM_ROBOT, uav_sees[:, 1]), (iT, TARGET_ROBOT, uav_sees[:, 0])],
+            UGV: [(iT, TARGET_ROBOT, ugv_sees_t)],
+            TARGET: [(iG, TEAM_ROBOT, target_sees_ugv)],
+        }
+        maps = {a: self._maps(a, near[:, ROBOTS.index(a)], seen[a]) for a in self.agents}
+        own = np.concatenate([n.needs, n.shares], axis=2).astype(np.float32)  # [B, 3, 6]
+        half = self.layouts[0].half
+        cos_h, sin_h = np.cos(h), np.sin(h)
+        base = np.concatenate(
+            [p / half, self.last_action, cos_h[..., None], sin_h[..., None]], axis=2
+        )  # [B, 3, 6]
+        obs: dict[str, dict[str, np.ndarray]] = {}
+        for a in self.agents:
+            i = ROBOTS.index(a)
+            if a == TARGET:
+                rel = self.destination - p[:, iT]
+                c, s = cos_h[:, iT], sin_h[:, iT]
+                extra = np.stack(
+                    [
+                        target_sees_ugv,
+                        c * rel[:, 0] + s * rel[:, 1],
+                        -s * rel[:, 0] + c * rel[:, 1],
+                        np.hypot(rel[:, 0], rel[:, 1]),
+                    ],
+                    1,
+                )
+                extra[:, 1:] /= cfg.goal_scale
+            else:
+                sees = in_view[:, i].astype(np.float64)
+                extra = np.stack([sees, cos_h[:, iT] * sees, sin_h[:, iT] * sees], 1)
+            o = {
+                "map": maps[a],
+                "vector": np.concatenate([base[:, i], extra], 1).astype(np.float32),
+                "own_needs": own[:, i],
+            }
+            if a != TARGET:
+                mate = UGV if a == UAV else UAV
+                link = comm_link.astype(np.float32)
+                o["comm_map"] = maps[mate] * comm_link[:, None, None, None].astype(np.uint8)
+                o["comm"] = np.concatenate([link[:, None], own[:, ROBOTS.index(mate)]], 1)
+                o["comm"] *= link[:, None]
+            obs[a] = o
+        team_shares = n.shares[:, :2].mean(1)
+        infos = {}
+        for a in self.agents:
+            i = ROBOTS.index(a)
+            infos[a] = {
+                "needs": n.needs[:, i],
+                "shares": n.shares[:, i],
+                # The other side's true shares: the training label of this robot's predictor.
+                "train_label_other_shares": team_shares if a == TARGET else n.shares[:, iT],
+                "tracked": tracked,
+                "in_view": tracked if a == TARGET else in_view[:, i],
+                "in_contact": n.in_contact[:, i],
+                "comm_link": comm_link,
+                "step": self.steps.copy(),
+            }
+        rewards = {a: n.rewards[:, ROBOTS.index(a)] for a in self.agents}
+        return Batch(obs, rewards, infos, np.zeros(self.num_envs, bool))
+
+    def _maps(
+        self, agent: str, near: np.ndarray, seen: list[tuple[int, int, np.ndarray]]
+    ) -> np.ndarray:
+        """One-hot maps ``[B, C, H, W]`` of ``agent``; ``near [B, M]`` boxes in its reach."""
+        sensor, i = self.sensors[agent], ROBOTS.index(agent)
+        p, h = self.pos[:, i], self.heading[:, i]
+        codes = np.repeat(sensor.template[None], self.num_envs, axis=0)
+        for b in np.flatnonzero(near.any(1)):
+            k = near[b]
+            args = (self.lo[b, k], self.hi[b, k], self.box_codes[b, k], p[b])
+            if sensor.top_down:
+                sensor.stamp_top_down(codes[b], *args)
+            else:
+                codes[b] = sensor.terrain(*args, h[b])
+        if sensor.top_down:
+            codes[:, sensor.outside] = UNKNOWN
+        for j, channel, visible in seen:
+            for b in np.flatnonzero(visible):
+                rc = sensor.cell_of(p[b], h[b], self.pos[b, j])
+                if rc is not None:
+                    codes[b][rc] = channel
+        return one_hot(codes)
+
+    # --- views ----------------------------------------------------------------------------
+    def world_state(self, b: int) -> WorldState:
+        """The full (privileged) state of world ``b``, for scripted policies and rendering."""
+        return WorldState(
+            config=self.config,
+            layout=self.layouts[b],
+            positions={a: self.pos[b, i].copy() for i, a in enumerate(ROBOTS)},
+            headings={a: float(self.heading[b, i]) for i, a in enumerate(ROBOTS)},
+            velocities={
+                a: self.last_action[b, i] * self.max_speed[i] for i, a in enumerate(ROBOTS)
+            },
+            destination=self.destination[b].copy(),
+            step=int(self.steps[b]),
+        )
+
+    def close(self) -> None:
+        for world in self.physics:
+            world.close()
+
+
+def check_actions(actions: dict[str, Any], agents: list[str], num_envs: int) -> np.ndarray:
+    """Per-agent actions ``[B, 2]`` (or ``[2]`` when B = 1) -> ``[B, 3, 2]``, validated."""
+    out = np.zeros((num_envs, 3, 2))
+    for agent in agents:
+        if agent not in actions:
+            raise ValueError(f"actions: no action for live agent {agent!r}")
+        a = np.asarray(actions[agent], dtype=np.float64)
+        if a.size != 2 * num_envs:
+            raise ValueError(
+                f"actions[{agent!r}]: expected {num_envs} x 2 numbers (vx, vy), got shape {a.shape}"
+            )
+        a = a.reshape(num_envs, 2)
+        if not np.isfinite(a).all():
+            raise ValueError(f"actions[{agent!r}]: NaN or inf in {a.tolist()}; allowed: finite")
+        out[:, ROBOTS.index(agent)] = a
+    return out

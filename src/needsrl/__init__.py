@@ -6,6 +6,7 @@ from typing import Any
 
 from needsrl.configs import apply_overrides
 from needsrl.env.tracking import TrackingEnv
+from needsrl.env.vector import VectorTrackingEnv
 from needsrl.policies import Policy
 from needsrl.world.config import ROBOTS, TARGET, TEAM, UAV, UGV, EnvConfig, RobotConfig
 
@@ -27,16 +28,39 @@ def make_env(
     ``needsrl.policies.POLICIES`` or a callable) lets the env drive the target, leaving
     ``uav_0`` and ``ugv_0`` as the agents.
     """
+    return TrackingEnv(
+        _resolve(config, overrides), render_mode=render_mode, target_policy=target_policy
+    )
+
+
+def make_vector_env(
+    config: EnvConfig | None = None,
+    num_envs: int = 8,
+    *,
+    workers: int = 0,
+    target_policy: str | Policy | None = None,
+    **overrides: Any,
+) -> VectorTrackingEnv:
+    """``num_envs`` worlds batched per agent (in-process, or over ``workers`` subprocesses).
+
+    ``overrides`` as in :func:`make_env`.
+    """
+    return VectorTrackingEnv(
+        _resolve(config, overrides), num_envs, target_policy=target_policy, workers=workers
+    )
+
+
+def _resolve(config: EnvConfig | None, overrides: dict[str, Any]) -> EnvConfig:
     config = config or EnvConfig()
-    if overrides:
-        flat: dict[str, Any] = {}
-        for key, value in overrides.items():
-            if isinstance(value, dict):
-                flat.update({f"{key}.{k}": v for k, v in value.items()})
-            else:
-                flat[key] = value
-        config = apply_overrides(config, flat)
-    return TrackingEnv(config, render_mode=render_mode, target_policy=target_policy)
+    if not overrides:
+        return config
+    flat: dict[str, Any] = {}
+    for key, value in overrides.items():
+        if isinstance(value, dict):
+            flat.update({f"{key}.{k}": v for k, v in value.items()})
+        else:
+            flat[key] = value
+    return apply_overrides(config, flat)
 
 
 __all__ = [
@@ -48,6 +72,8 @@ __all__ = [
     "EnvConfig",
     "RobotConfig",
     "TrackingEnv",
+    "VectorTrackingEnv",
     "make_env",
+    "make_vector_env",
     "__version__",
 ]

@@ -1,0 +1,218 @@
+"""N tracking worlds with distinct seeds, batched per agent, for trainers.
+
+In-process by default (one :class:`TrackingCore` holding all worlds, so the geometry runs
+as one batch); ``workers=k`` spreads the worlds over ``k`` subprocesses instead.
+
+``step`` resets a world as soon as its episode is truncated (same-step autoreset): the
+returned ``obs`` and ``infos`` of that world are the new episode's first, while
+``rewards``/``truncations`` and ``infos["final_observation"]`` / ``infos["final_info"]``
+belong to the step that ended the old one (use them to bootstrap a truncated episode).
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+
+from needsrl.configs import from_dict, to_dict
+from needsrl.env import spaces as S
+from needsrl.env.core import TrackingCore, check_actions
+from needsrl.policies import Policy
+from needsrl.world.config import TARGET, UAV, UGV, EnvConfig
+
+Nested = dict[str, dict[str, np.ndarray]]
+
+
+@dataclass
+class StepResult:
+    """One vector step of some worlds; every array is ``[n, ...]``."""
+
+    obs: Nested
+    rewards: dict[str, np.ndarray]
+    truncated: np.ndarray
+    infos: Nested
+    final_obs: Nested
+    final_info: Nested
+
+
+def _step_autoreset(core: TrackingCore, actions: np.ndarray) -> StepResult:
+    batch = core.step(actions)
+    final_obs, final_info = batch.obs, batch.infos
+    obs, infos = batch.obs, batch.infos
+    if batch.done.any():
+        for b in np.flatnonzero(batch.done):
+            core.reset(b)
+        fresh = core.observe()  # worlds that did not reset observe exactly as before
+        obs, infos = fresh.obs, fresh.infos
+    return StepResult(obs, batch.rewards, batch.done.copy(), infos, final_obs, final_info)
+
+
+def _worker(conn: Any, config: dict, num_envs: int, target_policy: Any) -> None:
+    core = TrackingCore(from_dict(EnvConfig, config), num_envs, target_policy)
+    try:
+        while True:
+            cmd, data = conn.recv()
+            if cmd == "reset":
+                for b, seed in enumerate(data):
+                    core.reset(b, seed)
+                batch = core.observe()
+                conn.send((batch.obs, batch.infos))
+            elif cmd == "step":
+                conn.send(_step_autoreset(core, data))
+            elif cmd == "close":
+                break
+    except (EOFError, KeyboardInterrupt):
+        pass
+    finally:
+        core.close()
+        conn.close()
+
+
+def _concat(parts: list[Nested]) -> Nested:
+    return {a: {k: np.concatenate([p[a][k] for p in parts]) for k in parts[0][a]} for a in parts[0]}
+
+
+class VectorTrackingEnv:
+    """``num_envs`` tracking worlds stepped together; per-agent arrays ``[num_envs, ...]``."""
+
+    def __init__(
+        self,
+        config: EnvConfig | None = None,
+        num_envs: int = 8,
+        *,
+        target_policy: str | Policy | None = None,
+        workers: int = 0,
+        context: str = "spawn",
+    ) -> None:
+        self.config = config = config or EnvConfig()
+        if not isinstance(num_envs, int) or num_envs < 1:
+            raise ValueError(f"num_envs: got {num_envs!r}; allowed: an integer >= 1")
+        if not isinstance(workers, int) or not 0 <= workers <= num_envs:
+            raise ValueError(f"workers: got {workers!r}; allowed: 0 (in-process) to num_envs")
+        self.num_envs, self.workers = num_envs, workers
+        self._core: TrackingCore | None = None
+        self._conns: list[Any] = []
+        self._procs: list[Any] = []
+        if workers == 0:
+            self._core = TrackingCore(config, num_envs, target_policy)
+            agents, sensors = self._core.agents, self._core.sensors
+        else:
+            sizes = [num_envs // workers + (i < num_envs % workers) for i in range(workers)]
+            self._sizes = sizes
+            ctx = mp.get_context(context)
+            for n in sizes:
+                parent, child = ctx.Pipe()
+                proc = ctx.Process(
+                    target=_worker, args=(child, to_dict(config), n, target_policy), daemon=True
+                )
+                proc.start()
+                child.close()
+                self._conns.append(parent)
+                self._procs.append(proc)
+            # Spaces only need the sensors' geometry: a core of one world, closed at once.
+            probe = TrackingCore(config, 1, target_policy)
+            agents, sensors = probe.agents, probe.sensors
+            probe.close()
+        self.possible_agents = list(agents)
+        self.agents = list(agents)
+        mates = {UAV: UGV, UGV: UAV, TARGET: None}
+        self._obs_spaces = {
+            a: S.observation_space(config, a, sensors, mates[a]) for a in self.possible_agents
+        }
+        self._act_spaces = {a: S.action_space() for a in self.possible_agents}
+
+    def _split(self, items: Any) -> list[Any]:
+        bounds = np.cumsum([0, *self._sizes])
+        return [items[a:b] for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
+
+    def observation_space(self, agent: str) -> spaces.Dict:
+        """The space of one world's observation of ``agent`` (arrays gain a leading N)."""
+        return self._obs_spaces[agent]
+
+    def action_space(self, agent: str) -> spaces.Box:
+        return self._act_spaces[agent]
+
+    def reset(self, seed: int | None = None) -> tuple[Nested, Nested]:
+        """Reset every world; world ``i`` gets ``seed + i`` (fresh entropy with None)."""
+        seeds = [None if seed is None else seed + i for i in range(self.num_envs)]
+        if self._core is not None:
+            for b, s in enumerate(seeds):
+                self._core.reset(b, s)
+            batch = self._core.observe()
+            return batch.obs, batch.infos
+        self._send("reset", self._split(seeds))
+        parts = self._gather()
+        return _concat([p[0] for p in parts]), _concat([p[1] for p in parts])
+
+    def step(self, actions: dict[str, Any]) -> tuple[Nested, dict, dict, dict, dict]:
+        """``actions[agent]`` of shape ``[num_envs, 2]``; returns the 5-tuple, batched."""
+        acts = check_actions(actions, self.possible_agents, self.num_envs)
+        if self._core is not None:
+            r = _step_autoreset(self._core, acts)
+        else:
+            self._send("step", self._split(acts))
+            parts: list[StepResult] = self._gather()
+            r = StepResult(
+                _concat([p.obs for p in parts]),
+                {a: np.concatenate([p.rewards[a] for p in parts]) for a in self.possible_agents},
+                np.concatenate([p.truncated for p in parts]),
+                _concat([p.infos for p in parts]),
+                _concat([p.final_obs for p in parts]),
+                _concat([p.final_info for p in parts]),
+            )
+        zeros = np.zeros(self.num_envs, bool)
+        terminations = {a: zeros.copy() for a in self.possible_agents}
+        truncations = {a: r.truncated.copy() for a in self.possible_agents}
+        infos: dict[str, Any] = dict(r.infos)
+        if r.truncated.any():
+            infos["final_observation"] = r.final_obs
+            infos["final_info"] = r.final_info
+        return r.obs, r.rewards, terminations, truncations, infos
+
+    def _send(self, cmd: str, data: list[Any]) -> None:
+        for i, (conn, part) in enumerate(zip(self._conns, data, strict=True)):
+            try:
+                conn.send((cmd, part))
+            except (BrokenPipeError, OSError) as err:
+                raise self._dead(i) from err
+
+    def _gather(self) -> list[Any]:
+        out = []
+        for i, conn in enumerate(self._conns):
+            try:
+                out.append(conn.recv())
+            except (EOFError, OSError) as err:
+                raise self._dead(i) from err
+        return out
+
+    def _dead(self, i: int) -> RuntimeError:
+        self._procs[i].join(timeout=1)
+        code = self._procs[i].exitcode
+        return RuntimeError(f"vector env worker {i} exited (exit code {code}); see its stderr")
+
+    def close(self) -> None:
+        if self._core is not None:
+            self._core.close()
+        for conn in self._conns:
+            try:
+                conn.send(("close", None))
+            except (BrokenPipeError, OSError):
+                pass
+        for proc in self._procs:
+            proc.join(timeout=5)
+            if proc.is_alive():
+                proc.terminate()
+        self._conns, self._procs = [], []
+
+    def __enter__(self) -> VectorTrackingEnv:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+__all__ = ["StepResult", "VectorTrackingEnv"]

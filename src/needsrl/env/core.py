@@ -106,7 +106,7 @@ class TrackingCore:
             self.hits[index, 0] = np.append(layout.tall, [True] * 4)
         layout = self.layouts[index]
         self._spawn(index, layout, rng)
-        self.physics[index].build(layout, self.pos[index], 2 * self.pad, rebuild=seed is not None)
+        self.physics[index].build(layout, self.pos[index], self.pad, rebuild=seed is not None)
         if self.policies is not None:
             reset_policy(self.policies[index], np.random.default_rng(rng.integers(2**63)))
         self.steps[index] = 0

@@ -55,6 +55,7 @@ class MapSensor:
 
     def __init__(self, robot: RobotConfig, top_down: bool) -> None:
         self.top_down = top_down
+        self.obs_range, self.fov_deg = robot.obs_range, robot.fov_deg
         self.cell = robot.map_cell
         h = robot.map_half_cells
         self.half_cells = h
@@ -135,6 +136,14 @@ class MapSensor:
             if r0 <= r1 and c0 <= c1:
                 block = out[r0 : r1 + 1, c0 : c1 + 1]
                 np.maximum(block, box_codes[k], out=block)
+
+    def cell_centres(self, position: np.ndarray, heading: float) -> np.ndarray:
+        """World coordinates ``[H, W, 2]`` of every map cell's centre."""
+        h, n_rows = self.half_cells, self.shape[0]
+        rows = (np.arange(n_rows) - h) if self.top_down else (np.arange(n_rows) + 0.5)
+        cols = np.arange(self.shape[1]) - h
+        fwd, left = np.meshgrid(rows * self.cell, cols * self.cell, indexing="ij")
+        return position + np.stack([fwd, left], -1) @ rotation(heading).T
 
     def cell_of(
         self, position: np.ndarray, heading: float, point: np.ndarray

@@ -63,11 +63,13 @@ def _uav() -> RobotConfig:
 
 
 def _ugv() -> RobotConfig:
-    return RobotConfig(max_speed=2.0, obs_range=2.0, best_distance=1.0, map_cell=0.25)
+    # d* = 1.2 m keeps the UGV's surface 0.6 m from the target's, outside D_coll (0.5 m),
+    # so tracking at the best distance does not cost an existence need.
+    return RobotConfig(max_speed=2.0, obs_range=2.0, best_distance=1.2, map_cell=0.25)
 
 
 def _target() -> RobotConfig:
-    return RobotConfig(max_speed=2.0, obs_range=2.0, best_distance=1.0, map_cell=0.25)
+    return RobotConfig(max_speed=2.0, obs_range=2.0, map_cell=0.25)
 
 
 @dataclass(frozen=True)

@@ -1,7 +1,7 @@
 """The Bullet side of the world: one ``p.DIRECT`` client per environment.
 
 Robots are frictionless spheres driven by velocity commands; obstacles and walls are one
-static compound body of boxes. Bullet's contact solver keeps every robot out of obstacles,
+few static compound bodies of boxes. Bullet's contact solver keeps every robot out of obstacles,
 walls and each other. Gravity is off: ground robots roll at ``z = radius`` and the UAV flies
 at a fixed altitude, both held by a vertical velocity term, so an obstacle stops the UAV
 exactly when its top reaches the UAV's flight band (``EnvConfig`` keeps obstacle heights out
@@ -16,6 +16,8 @@ import pybullet as p
 from needsrl.world.config import ROBOTS, UAV, EnvConfig
 from needsrl.world.layout import Layout
 
+MAX_COMPOUND = 16
+"""Children one Bullet compound shape holds (``createCollisionShapeArray`` drops the rest)."""
 REBUILD_EVERY = 32
 """Static-body swaps between two full rebuilds of a client (see ``BulletWorld.build``)."""
 
@@ -27,7 +29,7 @@ class BulletWorld:
         self.config = config
         self.client = p.connect(p.DIRECT)
         self.robot_ids: dict[str, int] = {}
-        self.static_id = -1
+        self.static_ids: list[int] = []
         self._swaps = 0
         self._altitudes = np.array(
             [config.flight_altitude if a == UAV else config.robot(a).radius for a in ROBOTS]
@@ -68,7 +70,8 @@ class BulletWorld:
                 self._frictionless(body)
                 self.robot_ids[agent] = body
         else:
-            p.removeBody(self.static_id, physicsClientId=c)
+            for body in self.static_ids:
+                p.removeBody(body, physicsClientId=c)
             for i, agent in enumerate(ROBOTS):
                 body = self.robot_ids[agent]
                 p.resetBasePositionAndOrientation(
@@ -92,14 +95,17 @@ class BulletWorld:
             extents.append([s / 2, s / 2, h / 2])
             centres.append([x, y, h / 2])
         c = self.client
-        shape = p.createCollisionShapeArray(
-            [p.GEOM_BOX] * len(extents),
-            halfExtents=extents,
-            collisionFramePositions=centres,
-            physicsClientId=c,
-        )
-        self.static_id = p.createMultiBody(0, shape, physicsClientId=c)
-        self._frictionless(self.static_id)
+        self.static_ids = []
+        for i in range(0, len(extents), MAX_COMPOUND):
+            shape = p.createCollisionShapeArray(
+                [p.GEOM_BOX] * len(extents[i : i + MAX_COMPOUND]),
+                halfExtents=extents[i : i + MAX_COMPOUND],
+                collisionFramePositions=centres[i : i + MAX_COMPOUND],
+                physicsClientId=c,
+            )
+            body = p.createMultiBody(0, shape, physicsClientId=c)
+            self._frictionless(body)
+            self.static_ids.append(body)
 
     def _frictionless(self, body: int) -> None:
         # Frictionless, undamped: a free robot moves exactly at its command and slides along

@@ -1,0 +1,200 @@
+"""PettingZoo API conformance, observation spaces, determinism and the vector env."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from pettingzoo.test import parallel_api_test, parallel_seed_test
+
+from needsrl import ROBOTS, TEAM, EnvConfig, make_env, make_vector_env
+
+
+def test_parallel_api_three_agents():
+    env = make_env()
+    assert env.possible_agents == list(ROBOTS)
+    parallel_api_test(env, num_cycles=250)
+
+
+def test_parallel_api_env_driven_target():
+    env = make_env(target_policy="evasive")
+    assert env.possible_agents == list(TEAM)
+    parallel_api_test(env, num_cycles=250)
+
+
+@pytest.mark.parametrize("target_policy", [None, "evasive"])
+def test_parallel_seed(target_policy):
+    parallel_seed_test(lambda: make_env(target_policy=target_policy), num_cycles=250)
+
+
+def test_observations_inside_spaces_every_step():
+    env = make_env()
+    rng = np.random.default_rng(0)
+    for episode in range(8):
+        obs, infos = env.reset(seed=episode)
+        while True:
+            for a in env.possible_agents:
+                space = env.observation_space(a)
+                assert space.contains(obs[a]), (episode, a, obs[a])
+            if not env.agents:
+                break
+            # Extreme actions as well as random ones: bounds must hold at full speed.
+            actions = {
+                a: rng.choice([-1.0, 1.0], size=2) if rng.random() < 0.3 else rng.uniform(-1, 1, 2)
+                for a in env.agents
+            }
+            obs, _, _, _, infos = env.step(actions)
+
+
+def test_spaces_are_cached_and_shaped_per_table_1():
+    env = make_env()
+    uav, ugv = env.observation_space("uav_0"), env.observation_space("ugv_0")
+    assert env.observation_space("uav_0") is uav
+    assert env.action_space("ugv_0") is env.action_space("ugv_0")
+    # UAV: top-down 10 m at 1 m cells -> 21 x 21; UGV: 2 m ahead at 0.25 m -> 8 x 17.
+    assert uav["map"].shape == (6, 21, 21) and uav["map"].dtype == np.uint8
+    assert ugv["map"].shape == (6, 8, 17)
+    assert uav["comm_map"].shape == ugv["map"].shape
+    assert "comm" not in env.observation_space("target_0").spaces
+    obs, _ = env.reset(seed=0)
+    for a in ROBOTS:
+        m = obs[a]["map"]
+        assert (m.sum(0) == 1).all(), "one-hot: exactly one category per cell"
+
+
+def _rollout(seed, steps=60, target_policy=None):
+    env = make_env(target_policy=target_policy)
+    obs, _ = env.reset(seed=seed)
+    rng = np.random.default_rng(123)
+    trace = [obs]
+    rewards = []
+    for _ in range(steps):
+        obs, r, _, _, _ = env.step({a: rng.uniform(-1, 1, 2) for a in env.agents})
+        trace.append(obs)
+        rewards.append(r)
+        if not env.agents:
+            obs, _ = env.reset()
+    positions = env.core.trails[0].copy()
+    env.close()
+    return trace, rewards, positions
+
+
+@pytest.mark.parametrize("target_policy", [None, "evasive"])
+def test_same_seed_bit_identical(target_policy):
+    a, ra, pa = _rollout(7, 150, target_policy)  # crosses an episode boundary
+    b, rb, pb = _rollout(7, 150, target_policy)
+    for oa, ob in zip(a, b, strict=True):
+        for agent in oa:
+            for key in oa[agent]:
+                assert np.array_equal(oa[agent][key], ob[agent][key]), (agent, key)
+    assert ra == rb
+    assert np.array_equal(pa, pb)
+    c, _, _ = _rollout(8, 5, target_policy)
+    assert not np.array_equal(a[0]["uav_0"]["vector"], c[0]["uav_0"]["vector"])
+
+
+def test_reseeding_a_used_env_matches_a_fresh_one():
+    env = make_env()
+    env.reset(seed=1)
+    for _ in range(30):
+        env.step({a: np.ones(2) for a in env.agents})
+    fresh, _, _ = _rollout(3, 10)
+    obs, _ = env.reset(seed=3)
+    assert all(np.array_equal(obs[a][k], fresh[0][a][k]) for a in obs for k in obs[a])
+
+
+def test_truncation_at_max_steps_and_success_flag():
+    env = make_env(EnvConfig(max_steps=12))
+    env.reset(seed=0)
+    tracked = []
+    for t in range(12):
+        assert env.agents
+        _, _, term, trunc, infos = env.step({a: np.zeros(2) for a in env.agents})
+        tracked.append(infos["uav_0"]["tracked"])
+        assert not any(term.values())
+        assert all(trunc.values()) == (t == 11)
+    assert env.agents == []
+    assert infos["uav_0"]["success"] == all(tracked)
+    assert infos["uav_0"]["tracked_fraction"] == pytest.approx(np.mean(tracked))
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step({})
+
+
+def test_infos_carry_needs_shares_and_labels(env):
+    _, infos = env.reset(seed=2)
+    _, _, _, _, infos = env.step({a: np.zeros(2) for a in env.agents})
+    for a in ROBOTS:
+        assert infos[a]["needs"].shape == (3,)
+        assert infos[a]["shares"].sum() == pytest.approx(1.0)
+    # Team labels are the target's true shares; the target's are the team's mean shares.
+    assert np.allclose(infos["uav_0"]["train_label_other_shares"], infos["target_0"]["shares"])
+    team = (infos["uav_0"]["shares"] + infos["ugv_0"]["shares"]) / 2
+    assert np.allclose(infos["target_0"]["train_label_other_shares"], team)
+
+
+def test_vector_env_matches_single_envs_and_seeds_are_distinct():
+    cfg = EnvConfig(max_steps=15)
+    venv = make_vector_env(cfg, 3)
+    obs, _ = venv.reset(seed=10)
+    singles = [make_env(cfg) for _ in range(3)]
+    sobs = [e.reset(seed=10 + i)[0] for i, e in enumerate(singles)]
+    rng = np.random.default_rng(0)
+    for t in range(20):  # crosses the autoreset at step 15
+        for i in range(3):
+            for a in venv.possible_agents:
+                for k in obs[a]:
+                    assert np.array_equal(obs[a][k][i], sobs[i][a][k]), (t, i, a, k)
+        acts = {a: rng.uniform(-1, 1, (3, 2)) for a in venv.possible_agents}
+        obs, rew, _, trunc, infos = venv.step(acts)
+        for i, e in enumerate(singles):
+            sobs[i], srew, _, strunc, sinfo = e.step({a: acts[a][i] for a in e.agents})
+            assert rew["uav_0"][i] == srew["uav_0"]
+            if strunc["uav_0"]:
+                assert trunc["uav_0"][i]
+                final = infos["final_observation"]["uav_0"]["vector"][i]
+                assert np.array_equal(final, sobs[i]["uav_0"]["vector"])
+                assert infos["final_info"]["uav_0"]["success"][i] == sinfo["uav_0"]["success"]
+                sobs[i], _ = e.reset()
+    assert not np.array_equal(obs["uav_0"]["vector"][0], obs["uav_0"]["vector"][1])
+    venv.close()
+
+
+def test_vector_env_subprocess_workers_match_in_process():
+    cfg = EnvConfig(max_steps=10)
+    a, b = make_vector_env(cfg, 3), make_vector_env(cfg, 3, workers=2)
+    oa, _ = a.reset(seed=4)
+    ob, _ = b.reset(seed=4)
+    rng = np.random.default_rng(1)
+    for _ in range(12):
+        acts = {ag: rng.uniform(-1, 1, (3, 2)) for ag in a.possible_agents}
+        oa, ra, *_ = a.step(acts)
+        ob, rb, *_ = b.step(acts)
+        for ag in oa:
+            assert np.array_equal(ra[ag], rb[ag])
+            for k in oa[ag]:
+                assert np.array_equal(oa[ag][k], ob[ag][k])
+    a.close()
+    b.close()
+
+
+def test_bad_actions_are_named():
+    env = make_env()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="ugv_0.*NaN"):
+        env.step({"uav_0": [0, 0], "ugv_0": [np.nan, 0], "target_0": [0, 0]})
+    with pytest.raises(ValueError, match="target_0"):
+        env.step({"uav_0": [0, 0], "ugv_0": [0, 0], "target_0": [np.inf, 0]})
+    with pytest.raises(ValueError, match="no action.*uav_0"):
+        env.step({"ugv_0": [0, 0], "target_0": [0, 0]})
+    with pytest.raises(ValueError, match="uav_0.*shape"):
+        env.step({"uav_0": [0, 0, 0], "ugv_0": [0, 0], "target_0": [0, 0]})
+    venv = make_vector_env(EnvConfig(max_steps=5), 2)
+    venv.reset(seed=0)
+    with pytest.raises(ValueError, match="uav_0"):
+        venv.step(
+            {
+                "uav_0": np.full((2, 2), np.nan),
+                "ugv_0": np.zeros((2, 2)),
+                "target_0": np.zeros((2, 2)),
+            }
+        )
+    venv.close()

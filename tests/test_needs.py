@@ -15,7 +15,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from needsrl import EnvConfig
+from needsrl import EnvConfig, RobotConfig
 from needsrl.env.needs_step import CONTACT_GAP, NeedsModel
 from needsrl.needs import (
     existence_need,
@@ -414,8 +414,12 @@ def test_deficits_shares_rewards_broadcast(needs, w, f):
 # --- NeedsModel -----------------------------------------------------------------------------
 
 
+# The hand batch was computed for a UGV best distance of 1 m; pin it, whatever the default.
+HAND_CONFIG = EnvConfig(ugv=RobotConfig(max_speed=2.0, obs_range=2.0, best_distance=1.0))
+
+
 def hand_batch():
-    """Two hand-made worlds (default EnvConfig) and the needs expected for them.
+    """Two hand-made worlds (HAND_CONFIG) and the needs expected for them.
 
     World 0: UAV one hazard at 0.2 (< 0.5) -> N_E = -1; UGV none close -> 0; target 0.005
     and 0.3 -> -2 (and in contact). Team distance 4 -> N_R = 1/4 for both. UAV 7 m from the
@@ -449,7 +453,7 @@ def hand_batch():
 
 def test_needs_model_needs():
     inputs, expect = hand_batch()
-    step = NeedsModel(EnvConfig())(**inputs)
+    step = NeedsModel(HAND_CONFIG)(**inputs)
     assert step.needs.shape == (2, 3, 3)
     np.testing.assert_allclose(step.needs[:, :, 0], expect[:, :, 0])
     np.testing.assert_allclose(step.needs[:, :, 1], expect[:, :, 1])
@@ -458,7 +462,7 @@ def test_needs_model_needs():
 
 def test_needs_model_shares():
     inputs, _ = hand_batch()
-    step = NeedsModel(EnvConfig())(**inputs)
+    step = NeedsModel(HAND_CONFIG)(**inputs)
     assert step.shares.shape == (2, 3, 3)
     assert np.all(step.shares >= 0)
     np.testing.assert_allclose(step.shares.sum(-1), np.ones((2, 3)), atol=1e-12)
@@ -470,7 +474,7 @@ def test_needs_model_shares():
 
 
 def test_needs_model_rewards_eq6_eq7():
-    cfg = EnvConfig()
+    cfg = HAND_CONFIG
     inputs, _ = hand_batch()
     step = NeedsModel(cfg)(**inputs)
     n = step.needs
@@ -489,7 +493,7 @@ def test_needs_model_rewards_eq6_eq7():
 
 def test_needs_model_in_contact():
     inputs, _ = hand_batch()
-    step = NeedsModel(EnvConfig())(**inputs)
+    step = NeedsModel(HAND_CONFIG)(**inputs)
     # World 0: target min clearance 0.005 <= 0.01; UAV 0.2 and UGV 0.8 are not.
     # World 1: UGV exactly 0.01 (<= is inclusive); the others are 9 or more away.
     np.testing.assert_array_equal(step.in_contact, [[False, False, True], [False, True, False]])

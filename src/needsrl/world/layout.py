@@ -12,7 +12,7 @@ from needsrl.world.config import EnvConfig
 from needsrl.world.geometry import point_box_distance, wall_distance
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: compare fields, not objects
 class Layout:
     """The static world: arena and obstacles, with cached box corners."""
 

@@ -10,7 +10,7 @@ from needsrl.world.config import EnvConfig
 from needsrl.world.layout import Layout
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: compare fields, not objects
 class WorldState:
     """Full (privileged) state after a step; arrays are copies the caller may keep."""
 

@@ -1,0 +1,1 @@
+"""Benchmarks of the needsrl world."""

@@ -1,0 +1,159 @@
+"""``needsrl bench env``: env-steps/s of the tracking world, bare Bullet, and MPE simple_tag.
+
+Every figure is measured in this one process, on the real code path, with actions drawn
+before the clock starts (so action sampling is not timed). Episodes are the default 100
+steps and resets are timed with them, except for the bare-physics figure, which times
+``BulletWorld.step`` alone (the world's physics without maps, needs or observations).
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from needsrl.env.core import TrackingCore
+from needsrl.env.tracking import TrackingEnv
+from needsrl.world.config import EnvConfig
+
+
+@dataclass
+class Rate:
+    """One measurement: how many env-steps in how many seconds."""
+
+    name: str
+    steps: int
+    seconds: float
+
+    @property
+    def per_second(self) -> float:
+        return self.steps / self.seconds
+
+
+def bench_single_env(config: EnvConfig, seconds: float, seed: int = 0) -> Rate:
+    """The PettingZoo env (one world, three learning robots), random actions."""
+    env = TrackingEnv(config)
+    actions = np.random.default_rng(seed).uniform(-1, 1, (config.max_steps, 3, 2))
+    env.reset(seed=seed)
+    steps, t0 = 0, time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        env.reset()
+        for k in range(config.max_steps):
+            env.step({a: actions[k, i] for i, a in enumerate(env.possible_agents)})
+        steps += config.max_steps
+    elapsed = time.perf_counter() - t0
+    env.close()
+    return Rate("needsrl TrackingEnv (PettingZoo, 1 world)", steps, elapsed)
+
+
+def bench_vector_env(config: EnvConfig, num_envs: int, seconds: float, seed: int = 0) -> Rate:
+    """The in-process vector env: ``num_envs`` worlds batched in one TrackingCore."""
+    from needsrl.env.vector import VectorTrackingEnv
+
+    venv = VectorTrackingEnv(config, num_envs)
+    rng = np.random.default_rng(seed)
+    actions = rng.uniform(-1, 1, (config.max_steps, 3, num_envs, 2))
+    venv.reset(seed=seed)
+    steps, t0 = 0, time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        for k in range(config.max_steps):  # the last step autoresets every world
+            venv.step({a: actions[k, i] for i, a in enumerate(venv.possible_agents)})
+        steps += config.max_steps * num_envs
+    elapsed = time.perf_counter() - t0
+    venv.close()
+    return Rate(f"needsrl VectorTrackingEnv (in-process, {num_envs} worlds)", steps, elapsed)
+
+
+def bench_bare_physics(config: EnvConfig, seconds: float, seed: int = 0) -> Rate:
+    """Bullet stepping alone for the same world: velocity commands in, positions out."""
+    core = TrackingCore(config, 1)
+    core.reset(0, seed)
+    world = core.physics[0]
+    velocity = np.random.default_rng(seed).uniform(-1, 1, (config.max_steps, 3, 2))
+    velocity *= core.max_speed
+    z = core.z[0].copy()
+    steps, elapsed = 0, 0.0
+    while elapsed < seconds:
+        core.reset(0)  # not timed: new layout and spawn
+        t0 = time.perf_counter()
+        for k in range(config.max_steps):
+            z = world.step(velocity[k], z)[:, 2]
+        elapsed += time.perf_counter() - t0
+        steps += config.max_steps
+    core.close()
+    return Rate("bare Bullet stepping, same world", steps, elapsed)
+
+
+def bench_simple_tag(seconds: float, seed: int = 0) -> Rate | None:
+    """PettingZoo MPE ``simple_tag_v3`` (package ``mpe2``), default settings, 100 cycles."""
+    try:
+        from mpe2 import simple_tag_v3
+    except ImportError:
+        return None
+    env = simple_tag_v3.parallel_env(max_cycles=100)
+    env.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    agents = list(env.possible_agents)
+    actions = [{a: int(rng.integers(env.action_space(a).n)) for a in agents} for _ in range(100)]
+    steps, t0 = 0, time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        env.reset()
+        for k in range(100):
+            env.step(actions[k])
+        steps += 100
+    elapsed = time.perf_counter() - t0
+    env.close()
+    return Rate("MPE simple_tag_v3 (mpe2, 4 agents)", steps, elapsed)
+
+
+def machine() -> str:
+    """A one-line description of the machine the figures come from."""
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            cpu = next(line.split(":", 1)[1].strip() for line in f if "model name" in line)
+    except (OSError, StopIteration):
+        pass
+    return f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, {platform.system()}"
+
+
+def run(seconds: float = 8.0, num_envs: int = 16, seed: int = 0) -> str:
+    """Run every measurement and return a Markdown report."""
+    config = EnvConfig()
+    rates = [
+        bench_single_env(config, seconds, seed),
+        bench_vector_env(config, num_envs, seconds, seed),
+        bench_bare_physics(config, seconds, seed),
+    ]
+    tag = bench_simple_tag(seconds, seed)
+    if tag is not None:
+        rates.append(tag)
+    single, vector, physics = rates[:3]
+    lines = [
+        f"Machine: {machine()}",
+        "",
+        "| what | env-steps | seconds | env-steps/s |",
+        "|---|---:|---:|---:|",
+    ]
+    lines += [f"| {r.name} | {r.steps} | {r.seconds:.2f} | {r.per_second:,.0f} |" for r in rates]
+    lines.append("")
+    if tag is not None:
+        lines.append(
+            f"- vector env / simple_tag_v3: {vector.per_second / tag.per_second:.2f}x; "
+            f"single env / simple_tag_v3: {single.per_second / tag.per_second:.2f}x"
+        )
+    lines.append(
+        f"- bare physics / single env: {physics.per_second / single.per_second:.2f}x "
+        f"(Bullet is {single.per_second / physics.per_second:.0%} of a single env's step time)"
+    )
+    goal = 3000
+    best = max(single.per_second, vector.per_second)
+    lines.append(
+        f"- goal >= {goal:,} env-steps/s in one process: {'met' if best >= goal else 'NOT met'}"
+    )
+    if tag is None:
+        lines.append("- simple_tag_v3 skipped: install the bench extra (`pip install mpe2`)")
+    return "\n".join(lines)

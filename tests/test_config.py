@@ -1,0 +1,78 @@
+"""EnvConfig validation: bad values name the field and what is allowed."""
+
+from __future__ import annotations
+
+import pytest
+
+from needsrl import EnvConfig, make_env
+from needsrl.configs import apply_overrides, load_yaml, parse_cli_overrides, save_yaml, to_dict
+
+
+@pytest.mark.parametrize(
+    ("overrides", "field"),
+    [
+        ({"uav.obs_range": -1.0}, "uav.obs_range"),
+        ({"comm_range": 0.0}, "comm_range"),
+        ({"physics_dt": 0.03}, "physics_dt"),
+        ({"target_policy": "teleport"}, "target_policy"),
+        ({"n_obstacles": 400}, "n_obstacles"),
+        ({"max_steps": 0}, "max_steps"),
+        ({"low_obstacle_height": [0.5, 2.9]}, "low_obstacle_height"),
+        ({"tall_obstacle_height": [3.1, 6.0]}, "tall_obstacle_height"),
+        ({"obstacle_side": [3.0, 1.0]}, "obstacle_side"),
+        ({"ugv.need_weights": [1.0, 0.0, 1.0]}, "ugv.need_weights"),
+        ({"target_spawn_distance": [3.0, 12.0]}, "target_spawn_distance"),
+        ({"ugv.fov_deg": 400.0}, "ugv.fov_deg"),
+        ({"layout": [[0.0, 0.0, 2.0, 3.0]]}, "layout[0]"),  # height in the UAV's band
+        ({"layout": [[19.5, 0.0, 2.0, 1.0]]}, "layout[0]"),  # outside the arena
+        ({"max_steps": 10.5}, "max_steps"),
+        ({"no_such_field": 1}, "no_such_field"),
+    ],
+)
+def test_bad_values_name_the_field(overrides, field):
+    with pytest.raises(ValueError) as err:
+        apply_overrides(EnvConfig(), overrides)
+    msg = str(err.value)
+    assert msg.startswith(field), msg
+    assert "allowed" in msg, msg
+
+
+def test_constructor_validates_directly():
+    with pytest.raises(ValueError, match="physics_dt.*divisor of decision_dt"):
+        EnvConfig(decision_dt=0.1, physics_dt=0.03)
+    with pytest.raises(ValueError, match="render_mode"):
+        make_env(render_mode="human")
+
+
+def test_make_env_overrides_reach_nested_fields():
+    env = make_env(max_steps=7, uav={"max_speed": 3.0}, **{"ugv.obs_range": 2.5})
+    assert env.config.max_steps == 7
+    assert env.config.uav.max_speed == 3.0 and env.config.ugv.obs_range == 2.5
+    env.close()
+
+
+def test_yaml_round_trip_and_errors(tmp_path):
+    cfg = apply_overrides(EnvConfig(), {"n_obstacles": 9, "target.max_speed": 1.5})
+    path = tmp_path / "env.yaml"
+    save_yaml(cfg, path)
+    assert load_yaml(EnvConfig, path) == cfg
+    path.write_text("arena_size: [1, 2\n")
+    with pytest.raises(ValueError, match="env.yaml"):
+        load_yaml(EnvConfig, path)
+    path.write_text("comm_range: -3\n")
+    with pytest.raises(ValueError, match="env.yaml: comm_range"):
+        load_yaml(EnvConfig, path)
+    path.write_text("- 1\n- 2\n")
+    with pytest.raises(ValueError, match="mapping"):
+        load_yaml(EnvConfig, path)
+
+
+def test_cli_overrides_parse_yaml_scalars():
+    assert parse_cli_overrides(["max_steps=50", "layout=null", "uav.need_weights=[1, 2, 3]"]) == {
+        "max_steps": 50,
+        "layout": None,
+        "uav.need_weights": [1, 2, 3],
+    }
+    with pytest.raises(ValueError, match="key=value"):
+        parse_cli_overrides(["max_steps"])
+    assert to_dict(EnvConfig())["uav"]["obs_range"] == 10.0

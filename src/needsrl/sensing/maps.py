@@ -30,7 +30,7 @@ from needsrl.world.layout import Layout
 FREE, LOW_OBSTACLE, TALL_OBSTACLE, TEAM_ROBOT, TARGET_ROBOT, UNKNOWN = range(6)
 CHANNELS = ("free", "low_obstacle", "tall_obstacle", "team_robot", "target", "unknown")
 N_CHANNELS = len(CHANNELS)
-_EYE = np.eye(N_CHANNELS, dtype=np.uint8)
+_CHANNEL_IDS = np.arange(N_CHANNELS, dtype=np.uint8)[:, None, None]
 
 
 def terrain_boxes(layout: Layout, pad: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -165,4 +165,5 @@ class MapSensor:
 
 def one_hot(codes: np.ndarray) -> np.ndarray:
     """``[..., H, W]`` category codes -> ``uint8 [..., C, H, W]`` one-hot maps."""
-    return np.ascontiguousarray(np.moveaxis(_EYE[codes], -1, -3))
+    # A comparison against each channel index makes the planes directly in [C, H, W] order.
+    return (codes[..., None, :, :] == _CHANNEL_IDS).view(np.uint8)

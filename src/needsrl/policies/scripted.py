@@ -14,6 +14,8 @@ from typing import Protocol
 import numpy as np
 
 from needsrl.world.config import TARGET, TEAM, UAV
+from needsrl.world.geometry import segment_hits_box
+from needsrl.world.layout import Layout
 from needsrl.world.state import WorldState
 
 
@@ -49,7 +51,7 @@ def avoidance(state: WorldState, agent: str, influence: float = 1.5) -> np.ndarr
         away = p - nearest
         gap = np.hypot(away[:, 0], away[:, 1]) - radius
         near = gap < influence
-        for a, g in zip(away[near], gap[near]):
+        for a, g in zip(away[near], gap[near], strict=True):
             push += _unit(a) * (1.0 - max(g, 0.0) / influence)
     return push
 
@@ -58,6 +60,140 @@ def to_action(velocity: np.ndarray, state: WorldState, agent: str) -> np.ndarray
     """A desired velocity in m/s -> the env action (per-axis scaled, clipped)."""
     a = velocity / state.config.robot(agent).max_speed
     return np.clip(a, -1.0, 1.0).astype(np.float32)
+
+
+class CostField:
+    """Path costs to a goal over a grid of the free space of one robot's layer.
+
+    A metre costs 1 in the open, up to 3 within ``influence`` of the ``inflate`` margin
+    around hazards and 10 inside that margin (so a robot there still finds its way out and
+    tight passages stay usable); cells inside obstacles are blocked. Costs are relaxed over
+    8-neighbour moves until they settle (one pass per cell of path length).
+    """
+
+    def __init__(
+        self,
+        layout: Layout,
+        goal: np.ndarray,
+        inflate: float,
+        aerial: bool,
+        cell: float = 0.5,
+        influence: float = 1.0,
+    ) -> None:
+        self.layout, self.goal = layout, np.array(goal, dtype=np.float64)
+        half = layout.half
+        self.n = n = max(2, int(np.ceil(2 * half / cell)))
+        self.h = h = 2 * half / n
+        centres = -half + (np.arange(n) + 0.5) * h
+        grid = np.stack(np.meshgrid(centres, centres, indexing="ij"), -1)
+        clear = layout.clearance(grid, aerial=aerial)
+        slack = np.clip(1.0 - (clear - inflate) / influence, 0.0, 1.0)
+        cost = np.where(clear >= inflate, 1.0 + 2.0 * slack, np.where(clear > 0, 10.0, np.inf))
+        d = np.full((n, n), np.inf)
+        gi, gj = self._cell(self.goal)
+        d[gi, gj] = 0.0
+        padded_cost = np.pad(cost, 1, constant_values=np.inf)
+        moves = [(1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)]
+        steps = []
+        for dx, dy in moves:
+            neighbour = padded_cost[1 + dx : 1 + dx + n, 1 + dy : 1 + dy + n]
+            steps.append((dx, dy, h * float(np.hypot(dx, dy)) * 0.5 * (cost + neighbour)))
+        for _ in range(4 * n * n):
+            padded = np.pad(d, 1, constant_values=np.inf)
+            new = d.copy()
+            for dx, dy, step in steps:
+                np.minimum(new, padded[1 + dx : 1 + dx + n, 1 + dy : 1 + dy + n] + step, out=new)
+            if np.array_equal(new, d):
+                break
+            d = new
+        finite = np.isfinite(d)
+        # Blocked or unreachable cells: worse than any reachable one, so paths avoid them.
+        self.costs = np.where(finite, d, (d[finite].max() if finite.any() else 0.0) + 100.0)
+
+    def _cell(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        ij = np.floor((np.asarray(points) + self.layout.half) / self.h).astype(int)
+        ij = np.clip(ij, 0, self.n - 1)
+        return ij[..., 0], ij[..., 1]
+
+    def __call__(self, points: np.ndarray) -> np.ndarray:
+        """Bilinearly interpolated path cost at ``points [..., 2]``."""
+        u = (np.asarray(points) + self.layout.half) / self.h - 0.5
+        u = np.clip(u, 0.0, self.n - 1.0)
+        i0 = np.minimum(np.floor(u).astype(int), self.n - 2)
+        f = u - i0
+        c = self.costs
+        a, b = i0[..., 0], i0[..., 1]
+        fx, fy = f[..., 0], f[..., 1]
+        return (
+            c[a, b] * (1 - fx) * (1 - fy)
+            + c[a + 1, b] * fx * (1 - fy)
+            + c[a, b + 1] * (1 - fx) * fy
+            + c[a + 1, b + 1] * fx * fy
+        )
+
+
+_ANGLES = np.linspace(-np.pi, np.pi, 24, endpoint=False)
+_DIRECTIONS = np.stack([np.cos(_ANGLES), np.sin(_ANGLES)], 1)
+
+
+def best_heading(
+    state: WorldState,
+    agent: str,
+    score: Callable[[np.ndarray], np.ndarray],
+    lookahead: float = 0.5,
+) -> np.ndarray:
+    """The unit direction whose point ``lookahead`` m ahead has the lowest ``score``.
+
+    Directions whose look-ahead point is not clear of the robot's layer are skipped; zero
+    when none is clear or when standing still scores best.
+    """
+    p = state.positions[agent]
+    radius = state.config.robot(agent).radius
+    ahead = p + lookahead * _DIRECTIONS
+    ok = state.layout.clearance(ahead, aerial=agent == UAV) >= radius + 0.05
+    if not ok.any():
+        return np.zeros(2)
+    values = np.where(ok, score(ahead), np.inf)
+    k = int(np.argmin(values))
+    here = float(score(p[None])[0])
+    return _DIRECTIONS[k] if values[k] < here - 1e-9 else np.zeros(2)
+
+
+def _blocked(state: WorldState, agent: str, goal: np.ndarray) -> bool:
+    """Whether the straight line to ``goal`` crosses an obstacle of the robot's layer."""
+    layout = state.layout
+    mask = layout.tall if agent == UAV else np.ones(len(layout.obstacles), bool)
+    if not mask.any():
+        return False
+    margin = state.config.robot(agent).radius
+    hits = segment_hits_box(
+        state.positions[agent], np.asarray(goal), layout.lo[mask] - margin, layout.hi[mask] + margin
+    )
+    return bool(hits.any())
+
+
+class _Fields:
+    """Per-robot cache of :class:`CostField` s, rebuilt when layout or goal change."""
+
+    def __init__(self) -> None:
+        self.cache: dict[str, CostField] = {}
+
+    def clear(self) -> None:
+        self.cache = {}
+
+    def get(
+        self, state: WorldState, agent: str, goal: np.ndarray, tolerance: float = 0.0
+    ) -> CostField:
+        field = self.cache.get(agent)
+        if (
+            field is None
+            or field.layout is not state.layout
+            or float(np.hypot(*(field.goal - goal))) > tolerance
+        ):
+            radius = state.config.robot(agent).radius
+            field = CostField(state.layout, goal, radius + 0.1, aerial=agent == UAV)
+            self.cache[agent] = field
+        return field
 
 
 class RandomWalk:
@@ -82,66 +218,119 @@ class RandomWalk:
 
 
 class ToDestination:
-    """Straight for the target's destination, around obstacles (target only)."""
+    """Along the shortest clear path to the target's destination (target only).
+
+    Follows a :class:`CostField` of the destination, so it goes around obstacles instead of
+    stalling in front of them; it stops within ``arrive`` m of the destination.
+    """
+
+    def __init__(self, arrive: float = 0.2) -> None:
+        self.arrive = arrive
+        self.fields = _Fields()
 
     def reset(self, rng: np.random.Generator) -> None:
-        pass
+        self.fields.clear()
 
     def __call__(self, state: WorldState, agent: str) -> np.ndarray:
         if agent != TARGET:
             raise ValueError(f"to_destination drives {TARGET!r} only, not {agent!r}")
-        p = state.positions[agent]
-        v = _unit(state.destination - p) + 1.5 * avoidance(state, agent)
+        p, goal = state.positions[agent], state.destination
+        if float(np.hypot(*(goal - p))) <= self.arrive:
+            return np.zeros(2, np.float32)
+        if _blocked(state, agent, goal):
+            v = best_heading(state, agent, self.fields.get(state, agent, goal))
+        else:
+            v = _unit(goal - p) + 0.5 * avoidance(state, agent, 0.6)
         return to_action(_unit(v) * state.config.robot(agent).max_speed, state, agent)
 
 
 class Evasive:
-    """Flee the pursuers while heading for the destination, avoiding obstacles (target only).
+    """Head for the destination while staying out of the pursuers' views (target only).
 
-    Each team robot within ``flee_radius`` pushes the target away with weight
-    ``1 - d / flee_radius``; the pull to the destination is constant.
+    Each step it picks the heading whose look-ahead point minimises the path cost to the
+    destination (a :class:`CostField`) plus ``flee_weight`` times each team robot's threat:
+    how far the point lies inside that robot's view range plus ``buffer`` m. The weight
+    exceeds the field's cost per metre, so leaving a view beats progress to the destination.
+    When the path to the destination leads into the UAV's view, the target instead circles
+    the UAV just outside that range (pushing outwards while inside it) on the side the path
+    leans to, until the way to the destination no longer crosses the view.
     """
 
-    def __init__(self, flee_radius: float = 12.0, flee_weight: float = 2.0) -> None:
-        self.flee_radius = flee_radius
+    def __init__(self, flee_weight: float = 4.0, buffer: float = 2.0) -> None:
         self.flee_weight = flee_weight
+        self.buffer = buffer
+        self.fields = _Fields()
+        self.side: float | None = None
 
     def reset(self, rng: np.random.Generator) -> None:
-        pass
+        self.fields.clear()
+        self.side = None
 
     def __call__(self, state: WorldState, agent: str) -> np.ndarray:
         if agent != TARGET:
             raise ValueError(f"evasive drives {TARGET!r} only, not {agent!r}")
         p = state.positions[agent]
-        flee = np.zeros(2)
-        for pursuer in TEAM:
-            away = p - state.positions[pursuer]
-            d = float(np.hypot(*away))
-            if d < self.flee_radius:
-                flee += _unit(away) * (1.0 - d / self.flee_radius)
-        v = _unit(state.destination - p) + self.flee_weight * flee + 2.0 * avoidance(state, agent)
-        return to_action(_unit(v) * state.config.robot(agent).max_speed, state, agent)
+        field = self.fields.get(state, agent, state.destination)
+        pursuers = [
+            (state.positions[a], state.config.robot(a).obs_range + self.buffer) for a in TEAM
+        ]
+
+        def threat(points: np.ndarray) -> np.ndarray:
+            return self.flee_weight * sum(
+                np.maximum(reach - np.hypot(*(points - q).T), 0.0) for q, reach in pursuers
+            )
+
+        uav, reach = pursuers[0]
+        out = p - uav
+        dist = float(np.hypot(*out))
+        path = best_heading(state, agent, field)
+        if 1e-6 < dist < reach + 0.5 and float(path @ out) < 0:
+            # The way on leads into the UAV's view: go around it instead, on the side the
+            # path leans to; the other way when a wall or obstacle blocks that side.
+            u = out / dist
+            t = np.array([-u[1], u[0]])
+            if self.side is None:
+                self.side = 1.0 if float(path @ t) >= 0 else -1.0
+            for _ in range(2):
+                want = _unit(self.side * t + min(max(reach - dist, 0.0), 2.0) * u)
+                v = best_heading(state, agent, lambda q, w=want: threat(q) - (q - p) @ w)
+                if float(v @ want) > 0.3:
+                    break
+                self.side = -self.side
+        else:
+            self.side = None
+            v = best_heading(state, agent, lambda q: field(q) + threat(q))
+        return to_action(v * state.config.robot(agent).max_speed, state, agent)
 
 
 class GreedyPursuit:
     """Head for the target's current position, stopping at the best tracking distance d*.
 
     Team robots only; the speed falls linearly to 0 at ``d*`` over ``slow_down`` metres.
+    When an obstacle of the robot's layer blocks the straight line, it follows a
+    :class:`CostField` to the target, replanned once the target moved ``replan`` m.
     """
 
-    def __init__(self, slow_down: float = 1.0) -> None:
+    def __init__(self, slow_down: float = 1.0, replan: float = 1.0) -> None:
         self.slow_down = slow_down
+        self.replan = replan
+        self.fields = _Fields()
 
     def reset(self, rng: np.random.Generator) -> None:
-        pass
+        self.fields.clear()
 
     def __call__(self, state: WorldState, agent: str) -> np.ndarray:
         if agent not in TEAM:
             raise ValueError(f"greedy_pursuit drives team robots {TEAM}, not {agent!r}")
         robot = state.config.robot(agent)
-        delta = state.positions[TARGET] - state.positions[agent]
+        goal = state.positions[TARGET]
+        delta = goal - state.positions[agent]
         d = float(np.hypot(*delta))
         speed = robot.max_speed * float(np.clip((d - robot.best_distance) / self.slow_down, -1, 1))
+        if speed > 0 and _blocked(state, agent, goal):
+            # An obstacle of its layer in the way: follow the path around it instead.
+            field = self.fields.get(state, agent, goal, tolerance=self.replan)
+            return to_action(best_heading(state, agent, field) * speed, state, agent)
         v = _unit(delta) * speed + 1.5 * robot.max_speed * avoidance(state, agent)
         return to_action(v, state, agent)
 

@@ -96,7 +96,7 @@ class EnvConfig:
     """The UAV's fixed flight altitude in metres."""
     decision_dt: float = 0.1
     """Seconds per decision step (one env step)."""
-    physics_dt: float = 0.05
+    physics_dt: float = 0.02
     """Seconds per Bullet step; must divide decision_dt."""
     max_steps: int = 100
     """Decision steps before truncation (the paper's 100-step test episode)."""

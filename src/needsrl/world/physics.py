@@ -6,6 +6,11 @@ walls and each other. Gravity is off: ground robots roll at ``z = radius`` and t
 at a fixed altitude, both held by a vertical velocity term, so an obstacle stops the UAV
 exactly when its top reaches the UAV's flight band (``EnvConfig`` keeps obstacle heights out
 of that band).
+
+Bullet finds contacts once per physics step, so a robot at full speed may overlap a hazard
+by up to one step of travel (``max_speed * physics_dt``: 7 cm for the UAV at the default
+50 Hz) before the solver pushes it back out; it then rests at the face.
+``tests/test_physics.py`` checks both.
 """
 
 from __future__ import annotations

@@ -73,12 +73,13 @@ def target_growth_need(destination_distance: ArrayLike, goal_scale: float) -> np
 def team_deficits(needs: np.ndarray, safety_distance: float) -> np.ndarray:
     """Unsatisfied part of each team need, in ``[0, 1]``: ``[..., 3]`` (E, R, G) -> same.
 
-    * existence: ``1 - 1 / (1 + k)`` with ``k = -N_E`` hazards near: 0 safe, 1/2 for one.
+    * existence: ``k / (1 + k)`` with ``k = -N_E`` hazards near: 0 safe, 1/2 for one.
     * relatedness: ``1 - N_R * d_safety``: 0 at or within d_safety, 1 out of range.
     * growth: ``(1 - N_G) / 2``: 0 at d*, 1 when the target is lost.
     """
     n = np.asarray(needs, dtype=np.float64)
-    e = 1.0 - 1.0 / (1.0 - n[..., 0])
+    k = np.maximum(-n[..., 0], 0.0)  # hazards near
+    e = k / (1.0 + k)
     r = 1.0 - n[..., 1] * safety_distance
     g = (1.0 - n[..., 2]) / 2.0
     return np.clip(np.stack([e, r, g], -1), 0.0, 1.0)
@@ -91,7 +92,8 @@ def target_deficits(needs: np.ndarray) -> np.ndarray:
     have lost it); growth ``(1 - N_G_T) / 2`` (0 at the destination).
     """
     n = np.asarray(needs, dtype=np.float64)
-    e = 1.0 - 1.0 / (1.0 - n[..., 0])
+    k = np.maximum(-n[..., 0], 0.0)  # hazards near
+    e = k / (1.0 + k)
     r = (2.0 - n[..., 1]) / 4.0
     g = (1.0 - n[..., 2]) / 2.0
     return np.clip(np.stack([e, r, g], -1), 0.0, 1.0)

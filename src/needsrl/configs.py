@@ -72,7 +72,9 @@ def _coerce(annotation: Any, value: Any, field: str) -> Any:
         if len(args) == 2 and args[1] is Ellipsis:
             return tuple(_coerce(args[0], v, f"{field}[{i}]") for i, v in enumerate(value))
         check(len(value) == len(args), field, f"{len(args)} items", value)
-        return tuple(_coerce(a, v, f"{field}[{i}]") for i, (a, v) in enumerate(zip(args, value, strict=True)))
+        return tuple(
+            _coerce(a, v, f"{field}[{i}]") for i, (a, v) in enumerate(zip(args, value, strict=True))
+        )
     if annotation is float:
         check(
             isinstance(value, (int, float)) and not isinstance(value, bool),

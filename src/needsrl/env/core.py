@@ -20,7 +20,6 @@ from needsrl.policies.scripted import POLICIES
 from needsrl.sensing.maps import (
     TARGET_ROBOT,
     TEAM_ROBOT,
-    UNKNOWN,
     MapSensor,
     one_hot,
     terrain_boxes,
@@ -272,16 +271,7 @@ class TrackingCore:
         """One-hot maps ``[B, C, H, W]`` of ``agent``; ``near [B, M]`` boxes in its reach."""
         sensor, i = self.sensors[agent], ROBOTS.index(agent)
         p, h = self.pos[:, i], self.heading[:, i]
-        codes = np.repeat(sensor.template[None], self.num_envs, axis=0)
-        for b in np.flatnonzero(near.any(1)):
-            k = near[b]
-            args = (self.lo[b, k], self.hi[b, k], self.box_codes[b, k], p[b])
-            if sensor.top_down:
-                sensor.stamp_top_down(codes[b], *args)
-            else:
-                codes[b] = sensor.terrain(*args, h[b])
-        if sensor.top_down:
-            codes[:, sensor.outside] = UNKNOWN
+        codes = sensor.terrain_batch(self.lo, self.hi, self.box_codes, near, p, h)
         for j, channel, visible in seen:
             for b in np.flatnonzero(visible):
                 rc = sensor.cell_of(p[b], h[b], self.pos[b, j])

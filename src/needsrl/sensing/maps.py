@@ -91,51 +91,79 @@ class MapSensor:
         position: np.ndarray,
         heading: float,
     ) -> np.ndarray:
-        """Category codes ``[H, W]`` (FREE/LOW/TALL/UNKNOWN), without robots.
+        """Category codes ``[H, W]`` (FREE/LOW/TALL/UNKNOWN) of one view, without robots.
 
-        ``lo, hi [M, 2]`` and ``box_codes [M]``: the terrain boxes (``terrain_boxes``); only
-        those within ``self.reach`` of the robot matter, and passing just those is faster.
+        ``lo, hi [M, 2]`` and ``box_codes [M]``: the terrain boxes (``terrain_boxes``).
         """
-        if len(lo) == 0:
-            return self.template.copy()
-        if self.top_down:
-            codes = np.full(self.shape, FREE, dtype=np.uint8)
-            self.stamp_top_down(codes, lo, hi, box_codes, position)
-            codes[self.outside] = UNKNOWN
-            return codes
-        rot = rotation(heading)
-        world = position + self.cells @ rot.T  # [K, 2]
-        inside = ((world[:, None, :] >= lo) & (world[:, None, :] <= hi)).all(-1)  # [K, M]
-        seen = np.where(inside, box_codes, FREE).max(1).astype(np.uint8)
-        blocked = segment_hits_box(position, position + self.ray_ends @ rot.T, lo, hi)
-        seen[blocked.any(1)] = UNKNOWN
-        codes = self.template.copy().reshape(-1)
-        codes[self.cell_index] = seen
-        return codes.reshape(self.shape)
+        near = np.ones((1, len(lo)), bool)
+        return self.terrain_batch(
+            lo[None], hi[None], box_codes[None], near, position[None], np.array([heading])
+        )[0]
 
-    def stamp_top_down(
+    def terrain_batch(
         self,
-        out: np.ndarray,
         lo: np.ndarray,
         hi: np.ndarray,
         box_codes: np.ndarray,
-        position: np.ndarray,
-    ) -> None:
-        """Raise ``out [H, W]`` to each box's code over the cells whose centres it covers.
+        near: np.ndarray,
+        positions: np.ndarray,
+        headings: np.ndarray,
+    ) -> np.ndarray:
+        """Category codes ``[B, H, W]`` of ``B`` views, without robots.
 
-        The top-down grid is world-aligned, so those cells form an index rectangle and each
-        box is one slice assignment (exact, no sampling).
+        ``lo, hi [B, M, 2]``, ``box_codes [B, M]``: each world's terrain boxes; ``near
+        [B, M]``: the boxes within ``self.reach`` of each robot (others cannot matter).
+        ``positions [B, 2]``, ``headings [B]``.
         """
+        b = len(positions)
+        codes = np.repeat(self.template[None], b, axis=0)
+        counts = near.sum(1)
+        worlds = np.flatnonzero(counts)
+        if len(worlds) == 0:
+            return codes
+        # Gather each world's near boxes first, padded to the largest count by repeating
+        # that world's first near box (a repeat changes neither a max nor an any).
+        m = int(counts.max())
+        order = np.argsort(~near[worlds], axis=1, kind="stable")[:, :m]  # near boxes first
+        slot_ok = np.arange(m)[None, :] < counts[worlds, None]
+        order = np.where(slot_ok, order, order[:, :1])
+        rows = worlds[:, None]
+        lo, hi, bc = lo[rows, order], hi[rows, order], box_codes[rows, order]  # [W, m, ...]
+        pos = positions[worlds]
+        if self.top_down:
+            codes[worlds] = self._top_down_codes(lo, hi, bc, pos)
+            return codes
+        c, s = np.cos(headings[worlds]), np.sin(headings[worlds])
+        rot = np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)  # [W, 2, 2]
+        world = pos[:, None, :] + np.einsum("kj,wij->wki", self.cells, rot)  # [W, K, 2]
+        w4 = world[:, :, None, :]
+        inside = ((w4 >= lo[:, None]) & (w4 <= hi[:, None])).all(-1)  # [W, K, m]
+        seen = np.where(inside, bc[:, None, :], FREE).max(-1).astype(np.uint8)
+        ends = pos[:, None, :] + np.einsum("kj,wij->wki", self.ray_ends, rot)
+        starts = np.broadcast_to(pos[:, None, :], ends.shape)
+        blocked = segment_hits_box(starts, ends, lo[:, None], hi[:, None]).any(-1)  # [W, K]
+        seen[blocked] = UNKNOWN
+        flat = codes[worlds].reshape(len(worlds), -1)
+        flat[:, self.cell_index] = seen
+        codes[worlds] = flat.reshape(len(worlds), *self.shape)
+        return codes
+
+    def _top_down_codes(
+        self, lo: np.ndarray, hi: np.ndarray, box_codes: np.ndarray, pos: np.ndarray
+    ) -> np.ndarray:
+        # The top-down grid is world-aligned, so the cells whose centres a box covers form an
+        # index rectangle [r0, r1] x [c0, c1] (exact, no sampling).
         h, cell, n = self.half_cells, self.cell, self.shape[0]
-        px, py = float(position[0]), float(position[1])
-        for k in range(len(lo)):
-            r0 = max(math.ceil((lo[k, 0] - px) / cell) + h, 0)
-            r1 = min(math.floor((hi[k, 0] - px) / cell) + h, n - 1)
-            c0 = max(math.ceil((lo[k, 1] - py) / cell) + h, 0)
-            c1 = min(math.floor((hi[k, 1] - py) / cell) + h, n - 1)
-            if r0 <= r1 and c0 <= c1:
-                block = out[r0 : r1 + 1, c0 : c1 + 1]
-                np.maximum(block, box_codes[k], out=block)
+        rel_lo = (lo - pos[:, None, :]) / cell + h  # [W, m, 2]
+        rel_hi = (hi - pos[:, None, :]) / cell + h
+        first, last = np.ceil(rel_lo), np.floor(rel_hi)
+        idx = np.arange(n)
+        in_r = (idx >= first[..., 0, None]) & (idx <= last[..., 0, None])  # [W, m, n]
+        in_c = (idx >= first[..., 1, None]) & (idx <= last[..., 1, None])
+        cover = in_r[..., :, None] & in_c[..., None, :]  # [W, m, n, n]
+        codes = (cover * box_codes[..., None, None]).max(1).astype(np.uint8)
+        codes[:, self.outside] = UNKNOWN
+        return codes
 
     def cell_centres(self, position: np.ndarray, heading: float) -> np.ndarray:
         """World coordinates ``[H, W, 2]`` of every map cell's centre."""

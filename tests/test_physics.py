@@ -18,6 +18,7 @@ FAR_TARGET = (15.0, -15.0)
 TOL = 0.02
 CONTACT_TOL = 1e-3
 
+
 def sink_bound(env: TrackingEnv, agent: str) -> float:
     """How far Bullet lets a robot overlap a hazard before its contact solver pushes back.
 

@@ -57,6 +57,57 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_train(args: argparse.Namespace) -> int:
+    from needsrl.training.config import TrainConfig
+    from needsrl.training.trainer import Trainer
+
+    if args.resume is not None:
+        out = args.resume
+        cfg = load_yaml(TrainConfig, out / "config.yaml")
+        if args.config is not None:
+            cfg = load_yaml(TrainConfig, args.config)
+    else:
+        if args.out is None:
+            raise ValueError("--out: required for a new run (or --resume RUN_DIR)")
+        out = args.out
+        if (out / "checkpoint.pt").exists():
+            raise ValueError(
+                f"--out: {out} already holds a run; use --resume {out} or a new folder"
+            )
+        cfg = load_yaml(TrainConfig, args.config) if args.config else TrainConfig()
+    cfg = apply_overrides(cfg, parse_cli_overrides(args.overrides))
+    trainer = Trainer(cfg, out, resume=args.resume is not None)
+    try:
+        history = trainer.run(progress=not args.quiet)
+    finally:
+        trainer.close()
+    last = history[-1] if history else {}
+    print(
+        f"run {out}: {trainer.update} updates, {trainer.env_steps} env-steps, "
+        f"last success rate {last.get('charts/success_rate', float('nan')):.2f}"
+    )
+    return 0
+
+
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    from needsrl.experiments.evaluate import evaluate_run
+
+    results = [
+        evaluate_run(args.run, args.episodes, args.target, sampled=mode == "sampled")
+        for mode in (["mean", "sampled"] if args.actions == "both" else [args.actions])
+    ]
+    if args.json:
+        print(json.dumps(results if len(results) > 1 else results[0], indent=2))
+    else:
+        for r in results:
+            print(
+                f"{r['run']} vs {r['target']} ({r['actions']} actions, {r['episodes']} episodes): "
+                f"success {r['success_rate']:.2f}, tracked {r['tracked_fraction']:.3f}, "
+                f"team return {r['team_return']:.1f}"
+            )
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="needsrl",
@@ -73,6 +124,27 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--format", choices=["gif", "mp4"], default="gif", help="video format")
     _add_config_args(r)
     r.set_defaults(func=cmd_render)
+
+    t = sub.add_parser("train", help="train every robot with its own PPO")
+    t.add_argument("--out", type=Path, help="run folder (new run)")
+    t.add_argument("--resume", type=Path, help="continue the run in this folder")
+    t.add_argument("--config", type=Path, help="TrainConfig as YAML")
+    t.add_argument("--quiet", action="store_true", help="no progress bar")
+    t.add_argument(
+        "overrides",
+        nargs="*",
+        metavar="key=value",
+        help="e.g. agent.needs_mode=own env.max_steps=100",
+    )
+    t.set_defaults(func=cmd_train)
+
+    e = sub.add_parser("evaluate", help="success rate of a trained team over 100-step episodes")
+    e.add_argument("run", type=Path, help="run folder")
+    e.add_argument("--episodes", type=int, default=100)
+    e.add_argument("--target", default="self", help="self (the run's target) or a scripted policy")
+    e.add_argument("--actions", choices=["mean", "sampled", "both"], default="both")
+    e.add_argument("--json", action="store_true", help="print JSON")
+    e.set_defaults(func=cmd_evaluate)
 
     b = sub.add_parser("bench", help="measure speed (env) or map/Bullet agreement (maps)")
     b.add_argument("what", choices=["env", "maps"])

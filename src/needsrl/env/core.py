@@ -7,6 +7,7 @@ array operations over the batch; only Bullet calls and the per-world map stampin
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -74,6 +75,7 @@ class TrackingCore:
         self.max_speed = np.array([[cfg.robot(a).max_speed] * 2 for a in ROBOTS])
         self.physics = [BulletWorld(cfg) for _ in range(num_envs)]
         self.rngs: list[np.random.Generator | None] = [None] * num_envs
+        self.episode_starts: list[dict | None] = [None] * num_envs
         self.layouts: list[Layout | None] = [None] * num_envs
         n_boxes = S.max_hazards(cfg) - 1
         b = num_envs
@@ -97,6 +99,8 @@ class TrackingCore:
         if seed is not None or self.rngs[index] is None:
             self.rngs[index] = np.random.default_rng(seed)
         rng = self.rngs[index]
+        # The random state this episode starts from: replaying it rebuilds the episode exactly.
+        self.episode_starts[index] = copy.deepcopy(rng.bit_generator.state)
         if cfg.layout is None or self.layouts[index] is None:
             layout = random_layout(cfg, rng) if cfg.layout is None else fixed_layout(cfg)
             self.layouts[index] = layout
@@ -111,6 +115,13 @@ class TrackingCore:
         self.steps[index] = 0
         self.tracked_steps[index] = 0
         self.trails[index, 0] = self.pos[index]
+
+    def replay_episode_start(self, index: int, state: dict) -> None:
+        """Restart world ``index``'s current episode from a saved ``episode_starts`` state."""
+        rng = np.random.default_rng()
+        rng.bit_generator.state = copy.deepcopy(state)
+        self.rngs[index] = rng
+        self.reset(index)
 
     def _spawn(self, b: int, layout: Layout, rng: np.random.Generator) -> None:
         cfg = self.config

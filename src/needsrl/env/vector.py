@@ -23,6 +23,7 @@ from needsrl.env import spaces as S
 from needsrl.env.core import TrackingCore, check_actions
 from needsrl.policies import Policy
 from needsrl.world.config import TARGET, UAV, UGV, EnvConfig
+from needsrl.world.state import WorldState
 
 Nested = dict[str, dict[str, np.ndarray]]
 
@@ -147,6 +148,29 @@ class VectorTrackingEnv:
         self._send("reset", self._split(seeds))
         parts = self._gather()
         return _concat([p[0] for p in parts]), _concat([p[1] for p in parts])
+
+    def world_state(self, index: int) -> WorldState:
+        """The privileged state of world ``index`` (in-process only), for scripted policies."""
+        if self._core is None:
+            raise NotImplementedError("world_state needs the in-process vector env (workers=0)")
+        return self._core.world_state(index)
+
+    def episode_starts(self) -> list[dict]:
+        """Per world, the random state its current episode started from (in-process only)."""
+        if self._core is None:
+            raise NotImplementedError("episode_starts needs the in-process vector env (workers=0)")
+        return list(self._core.episode_starts)
+
+    def replay_episode_starts(self, states: list[dict]) -> tuple[Nested, Nested]:
+        """Restart every world's current episode from ``episode_starts()``: identical obs."""
+        if self._core is None:
+            raise NotImplementedError("replay needs the in-process vector env (workers=0)")
+        if len(states) != self.num_envs:
+            raise ValueError(f"states: got {len(states)} worlds; this env has {self.num_envs}")
+        for b, state in enumerate(states):
+            self._core.replay_episode_start(b, state)
+        batch = self._core.observe()
+        return batch.obs, batch.infos
 
     def step(self, actions: dict[str, Any]) -> tuple[Nested, dict, dict, dict, dict]:
         """``actions[agent]`` of shape ``[num_envs, 2]``; returns the 5-tuple, batched."""

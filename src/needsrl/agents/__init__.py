@@ -1,0 +1,1 @@
+"""Needs-guided agents: one network per robot and the runtime that runs them together."""

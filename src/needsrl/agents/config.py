@@ -1,0 +1,84 @@
+"""Configuration of one robot's needs-guided network (paper: "Network Architecture")."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from needsrl.configs import check
+
+NEEDS_MODES = ("all", "own", "others", "none", "fixed_own", "fixed_others")
+
+
+@dataclass(frozen=True)
+class AgentConfig:
+    """Sizes and needs inputs of every robot's network (each robot has its own copy)."""
+
+    needs_mode: str = "all"
+    """Needs the decision module sees: all, own, others, none (Fig. 4), fixed_own, fixed_others (Fig. 3)."""
+    fixed_shares: tuple[float, float, float] | None = None
+    """The constant (E, R, G) share vector that fixed_own / fixed_others put in place of that input."""
+    aux_predictor: bool = False
+    """Train the need predictor (L^N) even in modes that do not use its prediction (own, none, fixed_others)."""
+    cnn_channels: tuple[int, int] = (8, 16)
+    """Channels of the encoder's two convolution layers (3x3, stride 2 each)."""
+    mlp_hidden: int = 128
+    """Width of the first layer of the encoder's 2-layer MLP."""
+    feature_dim: int = 64
+    """Width of the encoder's output and of its LSTM cell."""
+    predictor_hidden: int = 32
+    """Hidden width of each need predictor and of the alignment net."""
+    decision_hidden: tuple[int, int] = (42, 100)
+    """Widths of the actor's and the critic's 2-layer MLPs (the paper's 42 then 100 units)."""
+    init_log_std: float = -0.5
+    """Initial log standard deviation of the Gaussian policy."""
+    huber_delta: float = 1.5
+    """delta of the needs loss L^N (Eq. 8; the paper's value)."""
+    detach_needs: bool = True
+    """Stop the policy gradient at the predicted needs: predictors learn from L^N alone."""
+
+    def __post_init__(self) -> None:
+        check(
+            self.needs_mode in NEEDS_MODES,
+            "agent.needs_mode",
+            f"one of {NEEDS_MODES}",
+            self.needs_mode,
+        )
+        fixed = self.needs_mode.startswith("fixed_")
+        if fixed:
+            s = self.fixed_shares
+            ok = (
+                s is not None
+                and len(s) == 3
+                and all(x >= 0 for x in s)
+                and abs(sum(s) - 1.0) < 1e-6
+            )
+            check(ok, "agent.fixed_shares", "three shares >= 0 summing to 1 (E, R, G)", s)
+        else:
+            check(
+                self.fixed_shares is None,
+                "agent.fixed_shares",
+                "null unless needs_mode is fixed_own or fixed_others",
+                self.fixed_shares,
+            )
+        for f in ("mlp_hidden", "feature_dim", "predictor_hidden"):
+            v = getattr(self, f)
+            check(isinstance(v, int) and v >= 1, f"agent.{f}", "an integer >= 1", v)
+        for f in ("cnn_channels", "decision_hidden"):
+            v = getattr(self, f)
+            check(all(isinstance(x, int) and x >= 1 for x in v), f"agent.{f}", "integers >= 1", v)
+        check(self.huber_delta > 0, "agent.huber_delta", "a number > 0", self.huber_delta)
+
+    @property
+    def uses_own(self) -> bool:
+        """The decision module sees the robot's own (live) need shares."""
+        return self.needs_mode in ("all", "own", "fixed_others")
+
+    @property
+    def uses_others(self) -> bool:
+        """The decision module sees the (aligned) prediction of the others' needs."""
+        return self.needs_mode in ("all", "others", "fixed_own")
+
+    @property
+    def trains_predictor(self) -> bool:
+        """Whether the need predictor (and the alignment net) are trained with L^N."""
+        return self.uses_others or self.aux_predictor

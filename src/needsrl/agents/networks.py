@@ -1,0 +1,185 @@
+"""One robot's needs-guided network (paper: "Network Architecture", Fig. 2).
+
+Observation encoder (CNN over the semantic map -> 2-layer MLP -> LSTM cell), need prediction
+module (existence -> relatedness -> growth predictors, chained), Needs Alignment Net (team
+robots) and the decision module (actor and critic, 2-layer MLPs of 42 then 100 units).
+Every robot owns one :class:`RobotNetwork`; no parameters are shared between robots.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+from gymnasium import spaces
+from torch import nn
+from torch.distributions import Normal
+
+from needsrl.agents.config import AgentConfig
+
+LSTMState = tuple[torch.Tensor, torch.Tensor]
+
+
+class MapCNN(nn.Module):
+    """Two stride-2 convolutions over a one-hot map ``[B, C, H, W]``, flattened.
+
+    Flattening (no pooling) keeps where things are in the map, e.g. where the target is.
+    """
+
+    def __init__(self, shape: tuple[int, int, int], channels: tuple[int, int]) -> None:
+        super().__init__()
+        c, h, w = shape
+        self.net = nn.Sequential(
+            nn.Conv2d(c, channels[0], 3, stride=2, padding=1),
+            nn.ReLU(),
+            nn.Conv2d(channels[0], channels[1], 3, stride=2, padding=1),
+            nn.ReLU(),
+            nn.Flatten(),
+        )
+        self.out_dim = (
+            channels[1] * math.ceil(math.ceil(h / 2) / 2) * math.ceil(math.ceil(w / 2) / 2)
+        )
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.net(x)
+
+
+class NeedPredictor(nn.Module):
+    """Three chained predictors: each sees the features and the previous predictors' outputs.
+
+    Returns need shares ``[B, 3]`` (E, R, G) from a softmax over the three outputs, so they
+    are non-negative and sum to 1 ("a need share of 1").
+    """
+
+    def __init__(self, feature_dim: int, hidden: int) -> None:
+        super().__init__()
+        self.heads = nn.ModuleList(
+            nn.Sequential(nn.Linear(feature_dim + k, hidden), nn.ReLU(), nn.Linear(hidden, 1))
+            for k in range(3)
+        )
+
+    def forward(self, features: torch.Tensor) -> torch.Tensor:
+        outputs: list[torch.Tensor] = []
+        for head in self.heads:
+            outputs.append(head(torch.cat([features, *outputs], dim=-1)))
+        return torch.softmax(torch.cat(outputs, dim=-1), dim=-1)
+
+
+class NeedsAlignment(nn.Module):
+    """Merges a robot's prediction with its teammate's (when linked) into the aligned one.
+
+    Residual in log space: with no teammate input it starts as the identity of the robot's
+    own prediction and learns corrections.
+    """
+
+    def __init__(self, hidden: int) -> None:
+        super().__init__()
+        self.net = nn.Sequential(nn.Linear(7, hidden), nn.ReLU(), nn.Linear(hidden, 3))
+        nn.init.zeros_(self.net[-1].weight)
+        nn.init.zeros_(self.net[-1].bias)
+
+    def forward(self, own: torch.Tensor, mate: torch.Tensor, link: torch.Tensor) -> torch.Tensor:
+        x = torch.cat([own, mate * link, link], dim=-1)
+        return torch.softmax(torch.log(own + 1e-6) + self.net(x), dim=-1)
+
+
+def _mlp(inp: int, hidden: tuple[int, int], out: int) -> nn.Sequential:
+    return nn.Sequential(
+        nn.Linear(inp, hidden[0]),
+        nn.Tanh(),
+        nn.Linear(hidden[0], hidden[1]),
+        nn.Tanh(),
+        nn.Linear(hidden[1], out),
+    )
+
+
+class RobotNetwork(nn.Module):
+    """Encoder, need predictor, optional alignment net, actor and critic of one robot.
+
+    The Gaussian actor's mean is ``tanh``-bounded to the action box [-1, 1]; samples may fall
+    outside it and the env clips them (log-probabilities are of the unclipped samples).
+    """
+
+    def __init__(self, obs_space: spaces.Dict, config: AgentConfig, team: bool) -> None:
+        super().__init__()
+        self.config, self.team = config, team
+        self.map_cnn = MapCNN(obs_space["map"].shape, config.cnn_channels)
+        inp = self.map_cnn.out_dim + obs_space["vector"].shape[0]
+        self.mate_cnn: MapCNN | None = None
+        if team:  # the teammate's map arrives over the link
+            self.mate_cnn = MapCNN(obs_space["comm_map"].shape, config.cnn_channels)
+            inp += self.mate_cnn.out_dim + 1
+        d = config.feature_dim
+        self.mlp = nn.Sequential(
+            nn.Linear(inp, config.mlp_hidden), nn.ReLU(), nn.Linear(config.mlp_hidden, d), nn.ReLU()
+        )
+        self.lstm = nn.LSTMCell(d, d)
+        self.predictor = NeedPredictor(d, config.predictor_hidden)
+        self.alignment = NeedsAlignment(config.predictor_hidden) if team else None
+        self.actor = _mlp(d + 6, config.decision_hidden, 2)
+        self.critic = _mlp(d + 6, config.decision_hidden, 1)
+        self.log_std = nn.Parameter(torch.full((2,), config.init_log_std))
+        nn.init.orthogonal_(self.actor[-1].weight, 0.01)
+        nn.init.zeros_(self.actor[-1].bias)
+        nn.init.orthogonal_(self.critic[-1].weight, 1.0)
+        nn.init.zeros_(self.critic[-1].bias)
+        fixed = torch.tensor(config.fixed_shares or (0.0, 0.0, 0.0), dtype=torch.float32)
+        self.register_buffer("fixed_shares", fixed)
+
+    # --- encoder -----------------------------------------------------------------------
+    def initial_state(self, batch: int) -> LSTMState:
+        d = self.config.feature_dim
+        return torch.zeros(batch, d), torch.zeros(batch, d)
+
+    def embed(self, obs: dict[str, torch.Tensor]) -> torch.Tensor:
+        """Non-recurrent part of the encoder, for any leading batch shape ``[B, ...]``."""
+        parts = [self.map_cnn(obs["map"].float()), obs["vector"]]
+        if self.mate_cnn is not None:
+            link = obs["comm"][:, :1]
+            parts += [self.mate_cnn(obs["comm_map"].float()) * link, link]
+        return self.mlp(torch.cat(parts, dim=-1))
+
+    def recur(self, x: torch.Tensor, state: LSTMState, starts: torch.Tensor) -> LSTMState:
+        """One LSTM step; ``starts [B]`` (1 at an episode's first step) zero the state first."""
+        keep = (1.0 - starts).unsqueeze(-1)
+        return self.lstm(x, (state[0] * keep, state[1] * keep))
+
+    # --- needs -------------------------------------------------------------------------
+    def predict_needs(self, features: torch.Tensor) -> torch.Tensor:
+        """This robot's prediction of the other side's need shares ``[B, 3]``."""
+        return self.predictor(features)
+
+    def align(self, own: torch.Tensor, mate: torch.Tensor, link: torch.Tensor) -> torch.Tensor:
+        """Aligned prediction (team); the target has no teammate and uses its own."""
+        if self.alignment is None:
+            return own
+        return self.alignment(own, mate, link)
+
+    def needs_inputs(self, own_shares: torch.Tensor, others: torch.Tensor) -> torch.Tensor:
+        """The decision module's needs inputs ``[B, 6]`` for the configured needs_mode."""
+        cfg = self.config
+        if cfg.detach_needs:
+            others = others.detach()
+        zeros = torch.zeros_like(own_shares)
+        fixed = self.fixed_shares.expand_as(own_shares)
+        own_in = own_shares if cfg.uses_own else (fixed if cfg.needs_mode == "fixed_own" else zeros)
+        if cfg.uses_others:
+            others_in = others
+        else:
+            others_in = fixed if cfg.needs_mode == "fixed_others" else zeros
+        return torch.cat([own_in, others_in], dim=-1)
+
+    # --- decision ----------------------------------------------------------------------
+    def decide(self, features: torch.Tensor, needs: torch.Tensor) -> tuple[Normal, torch.Tensor]:
+        """Policy distribution over the 2-D action and the value, ``[B, 2]`` and ``[B]``."""
+        x = torch.cat([features, needs], dim=-1)
+        mean = torch.tanh(self.actor(x))
+        dist = Normal(mean, self.log_std.exp().expand_as(mean))
+        return dist, self.critic(x).squeeze(-1)
+
+    def parameter_groups(self, actor_lr: float, critic_lr: float) -> list[dict]:
+        """Adam groups: the critic head at ``critic_lr``, everything else at ``actor_lr``."""
+        critic = list(self.critic.parameters())
+        ids = {id(p) for p in critic}
+        rest = [p for p in self.parameters() if id(p) not in ids]
+        return [{"params": rest, "lr": actor_lr}, {"params": critic, "lr": critic_lr}]

@@ -1,0 +1,108 @@
+"""The agents' runtime: every robot decides at once, exchanging predictions within the team.
+
+At each decision step each robot encodes its observation and predicts the other side's
+needs; UAV and UGV then swap their predictions (only while linked, the env's ``comm`` flag)
+and each aligns its own with its teammate's. The teammate's prediction arrives detached, so
+each robot's gradient stays in its own network.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from gymnasium import spaces
+
+from needsrl.agents.config import AgentConfig
+from needsrl.agents.networks import LSTMState, RobotNetwork
+from needsrl.world.config import TEAM, UAV, UGV
+
+MATE = {UAV: UGV, UGV: UAV}
+
+
+@dataclass
+class Decision:
+    """One robot's outputs for a batch of worlds ``[N, ...]``."""
+
+    action: torch.Tensor
+    log_prob: torch.Tensor
+    value: torch.Tensor
+    prediction: torch.Tensor
+    """This robot's own prediction of the other side's need shares."""
+    mate_prediction: torch.Tensor
+    """The teammate's prediction it received (zeros when unlinked or not on the team)."""
+    aligned: torch.Tensor
+    """The aligned prediction that the decision module saw."""
+    state: LSTMState
+
+
+def to_torch(obs: dict[str, np.ndarray]) -> dict[str, torch.Tensor]:
+    """One agent's batched numpy observation as tensors (zero-copy where possible)."""
+    return {k: torch.from_numpy(np.ascontiguousarray(v)) for k, v in obs.items()}
+
+
+def link_of(obs: dict[str, torch.Tensor]) -> torch.Tensor:
+    """``[N, 1]`` the UAV-UGV link flag (zeros for the target)."""
+    if "comm" in obs:
+        return obs["comm"][:, :1]
+    return torch.zeros(obs["vector"].shape[0], 1)
+
+
+class NeedsAgents:
+    """One :class:`RobotNetwork` per robot, keyed by agent id; no parameters shared."""
+
+    def __init__(
+        self, obs_spaces: dict[str, spaces.Dict], config: AgentConfig, agents: list[str]
+    ) -> None:
+        self.config, self.agents = config, list(agents)
+        self.networks = {a: RobotNetwork(obs_spaces[a], config, a in TEAM) for a in agents}
+
+    def initial_states(self, n: int) -> dict[str, LSTMState]:
+        return {a: net.initial_state(n) for a, net in self.networks.items()}
+
+    def act(
+        self,
+        obs: dict[str, dict[str, torch.Tensor]],
+        states: dict[str, LSTMState],
+        starts: torch.Tensor,
+        deterministic: bool = False,
+        agents: list[str] | None = None,
+    ) -> dict[str, Decision]:
+        """Decide for ``agents`` (default: all) in ``N`` worlds; ``starts [N]`` reset states."""
+        agents = agents or self.agents
+        features, new_states, predictions = {}, {}, {}
+        for a in agents:
+            net = self.networks[a]
+            h, c = net.recur(net.embed(obs[a]), states[a], starts)
+            features[a], new_states[a] = h, (h, c)
+            predictions[a] = net.predict_needs(h)
+        out = {}
+        for a in agents:
+            net, link = self.networks[a], link_of(obs[a])
+            mate = MATE.get(a)
+            if mate is not None and mate in predictions:
+                mate_pred = predictions[mate].detach() * link
+            else:
+                mate_pred = torch.zeros_like(predictions[a])
+            aligned = net.align(predictions[a], mate_pred, link)
+            needs = net.needs_inputs(obs[a]["own_needs"][:, 3:6], aligned)
+            dist, value = net.decide(features[a], needs)
+            action = dist.mean if deterministic else dist.sample()
+            out[a] = Decision(
+                action=action,
+                log_prob=dist.log_prob(action).sum(-1),
+                value=value,
+                prediction=predictions[a],
+                mate_prediction=mate_pred,
+                aligned=aligned,
+                state=new_states[a],
+            )
+        return out
+
+    def state_dict(self) -> dict[str, dict]:
+        return {a: net.state_dict() for a, net in self.networks.items()}
+
+    def load_state_dict(self, state: dict[str, dict]) -> None:
+        for a, net in self.networks.items():
+            net.load_state_dict(state[a])

@@ -1,0 +1,1 @@
+"""Experiments: evaluation, ablations and figures."""

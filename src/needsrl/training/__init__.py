@@ -1,0 +1,1 @@
+"""Independent recurrent PPO for every robot (Eqs. 8-10)."""

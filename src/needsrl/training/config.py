@@ -1,0 +1,132 @@
+"""Configuration of a training run: environment, agents and independent PPO (Eqs. 8-10)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from needsrl.agents.config import AgentConfig
+from needsrl.configs import check
+from needsrl.policies import POLICIES
+from needsrl.world.config import EnvConfig
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """A run: one PPO learner per robot; saved as config.yaml in the run folder."""
+
+    env: EnvConfig = field(default_factory=EnvConfig)
+    """The tracking world."""
+    agent: AgentConfig = field(default_factory=AgentConfig)
+    """Every robot's network (each robot has its own copy)."""
+    target: str = "learn"
+    """The target: learn (its own PPO, Eq. 7, the paper's setting), frozen (a checkpoint's), or a scripted policy name."""
+    target_checkpoint: str | None = None
+    """Run folder or checkpoint file whose target network plays when target is frozen."""
+    seed: int = 0
+    """Seed of networks, action sampling and the training worlds (world i gets seed + i)."""
+    num_envs: int = 32
+    """Worlds stepped together (in-process vector env)."""
+    rollout_steps: int = 100
+    """Decision steps per world per update; a multiple of env.max_steps, so updates end at episode boundaries."""
+    seq_len: int = 20
+    """Length of the training sequences of the recurrent PPO; divides rollout_steps."""
+    total_env_steps: int = 1_000_000
+    """Stop after this many env-steps (one env-step moves every robot of one world once)."""
+    max_minutes: float | None = None
+    """Also stop (at an update boundary) after this many minutes of wall time."""
+    actor_lr: float = 1e-3
+    """Adam learning rate of everything but the critic head (the paper's actor rate)."""
+    critic_lr: float = 1e-4
+    """Adam learning rate of the critic head (the paper's value)."""
+    gamma: float = 0.9
+    """Discount factor (the paper's value)."""
+    gae_lambda: float = 0.95
+    """GAE lambda."""
+    clip_eps: float = 0.2
+    """PPO clip range epsilon (Eq. 9; the paper's value)."""
+    epochs: int = 3
+    """PPO epochs per update."""
+    minibatches: int = 4
+    """Minibatches per epoch (each made of whole sequences)."""
+    ent_coef: float = 0.0
+    """Entropy bonus coefficient."""
+    vf_coef: float = 0.5
+    """Value loss coefficient."""
+    needs_coef: float = 1.0
+    """Coefficient of the needs loss L^N in L = L^N + L^P (Eq. 10)."""
+    max_grad_norm: float = 0.5
+    """Global gradient-norm clip per robot."""
+    norm_adv: bool = True
+    """Normalise advantages per robot and minibatch."""
+    torch_threads: int = 2
+    """torch.set_num_threads for the run."""
+    checkpoint_every: int = 10
+    """Write a checkpoint every this many updates (and at the end)."""
+
+    def __post_init__(self) -> None:
+        allowed = ("learn", "frozen", *sorted(POLICIES))
+        check(self.target in allowed, "target", f"one of {allowed}", self.target)
+        check(
+            self.target != "frozen" or self.target_checkpoint is not None,
+            "target_checkpoint",
+            "a run folder or checkpoint file when target is frozen",
+            self.target_checkpoint,
+        )
+        check(
+            self.target == "learn" or self.target == "frozen" or self.env.target_policy is None,
+            "env.target_policy",
+            "null (the run's target option picks the target's policy)",
+            self.env.target_policy,
+        )
+        for f in (
+            "num_envs",
+            "rollout_steps",
+            "seq_len",
+            "total_env_steps",
+            "epochs",
+            "minibatches",
+        ):
+            v = getattr(self, f)
+            check(isinstance(v, int) and v >= 1, f, "an integer >= 1", v)
+        check(
+            self.rollout_steps % self.env.max_steps == 0,
+            "rollout_steps",
+            f"a multiple of env.max_steps ({self.env.max_steps}) so that checkpoints fall on "
+            "episode boundaries",
+            self.rollout_steps,
+        )
+        check(
+            self.rollout_steps % self.seq_len == 0,
+            "seq_len",
+            f"a divisor of rollout_steps ({self.rollout_steps})",
+            self.seq_len,
+        )
+        sequences = self.num_envs * self.rollout_steps // self.seq_len
+        check(
+            self.minibatches <= sequences,
+            "minibatches",
+            f"at most the number of sequences per update ({sequences})",
+            self.minibatches,
+        )
+        for f in ("actor_lr", "critic_lr", "clip_eps", "max_grad_norm"):
+            v = getattr(self, f)
+            check(v > 0, f, "a number > 0", v)
+        check(0 < self.gamma <= 1, "gamma", "0 < gamma <= 1", self.gamma)
+        check(0 <= self.gae_lambda <= 1, "gae_lambda", "0 <= lambda <= 1", self.gae_lambda)
+        for f in ("ent_coef", "vf_coef", "needs_coef"):
+            v = getattr(self, f)
+            check(v >= 0, f, "a number >= 0", v)
+        check(self.torch_threads >= 1, "torch_threads", "an integer >= 1", self.torch_threads)
+        check(
+            self.checkpoint_every >= 1, "checkpoint_every", "an integer >= 1", self.checkpoint_every
+        )
+        check(
+            self.max_minutes is None or self.max_minutes > 0,
+            "max_minutes",
+            "null or a number > 0",
+            self.max_minutes,
+        )
+
+    @property
+    def env_steps_per_update(self) -> int:
+        return self.num_envs * self.rollout_steps

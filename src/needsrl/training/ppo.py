@@ -1,0 +1,156 @@
+"""One robot's recurrent PPO update: L = L^N + L^P + value and entropy terms (Eqs. 8-10).
+
+Minibatches are whole sequences of ``seq_len`` steps. Each sequence starts from the LSTM
+state the rollout had there, and the state is zeroed at episode starts inside it, exactly as
+in the rollout, so on the first minibatch of the first epoch the recomputed log-probabilities
+equal the rollout's and the probability ratio is exactly 1.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from torch.nn import functional as F
+
+from needsrl.agents.networks import RobotNetwork
+from needsrl.training.config import TrainConfig
+from needsrl.training.rollout import RobotRollout
+
+
+@dataclass
+class Sequences:
+    """A rollout cut into ``S = (T / L) * N`` sequences: tensors ``[L, S, ...]``."""
+
+    obs: dict[str, torch.Tensor]
+    actions: torch.Tensor
+    log_probs: torch.Tensor
+    advantages: torch.Tensor
+    returns: torch.Tensor
+    starts: torch.Tensor
+    mate_predictions: torch.Tensor
+    labels: torch.Tensor
+    init_states: tuple[torch.Tensor, torch.Tensor]
+    """``[S, D]`` each."""
+
+    def select(self, idx: torch.Tensor) -> Sequences:
+        def pick(x: torch.Tensor) -> torch.Tensor:
+            return x[:, idx]
+
+        return Sequences(
+            obs={k: pick(v) for k, v in self.obs.items()},
+            actions=pick(self.actions),
+            log_probs=pick(self.log_probs),
+            advantages=pick(self.advantages),
+            returns=pick(self.returns),
+            starts=pick(self.starts),
+            mate_predictions=pick(self.mate_predictions),
+            labels=pick(self.labels),
+            init_states=(self.init_states[0][idx], self.init_states[1][idx]),
+        )
+
+
+def to_sequences(data: RobotRollout, seq_len: int) -> Sequences:
+    """``[T, N, ...]`` -> ``[L, (T / L) * N, ...]``; sequence ``c * N + n`` is world n's c-th."""
+    steps, n = data.rewards.shape
+    chunks = steps // seq_len
+
+    def cut(x: torch.Tensor) -> torch.Tensor:
+        rest = x.shape[2:]
+        return (
+            x.reshape(chunks, seq_len, n, *rest).transpose(0, 1).reshape(seq_len, chunks * n, *rest)
+        )
+
+    h, c = data.init_states
+    return Sequences(
+        obs={k: cut(v) for k, v in data.obs.items()},
+        actions=cut(data.actions),
+        log_probs=cut(data.log_probs),
+        advantages=cut(data.advantages),
+        returns=cut(data.returns),
+        starts=cut(data.starts),
+        mate_predictions=cut(data.mate_predictions),
+        labels=cut(data.labels),
+        init_states=(h.reshape(chunks * n, -1), c.reshape(chunks * n, -1)),
+    )
+
+
+def forward_sequences(
+    net: RobotNetwork, seq: Sequences
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Replay sequences: log-probs, entropies, values ``[L, B]`` and aligned needs ``[L, B, 3]``."""
+    length, b = seq.actions.shape[:2]
+    flat = {k: v.reshape(length * b, *v.shape[2:]) for k, v in seq.obs.items()}
+    x = net.embed(flat).reshape(length, b, -1)  # the CNN and MLP run once for all steps
+    state = seq.init_states
+    features = []
+    for t in range(length):
+        state = net.recur(x[t], state, seq.starts[t])
+        features.append(state[0])
+    feats = torch.stack(features).reshape(length * b, -1)
+    link = flat["comm"][:, :1] if "comm" in flat else torch.zeros(length * b, 1)
+    aligned = net.align(net.predict_needs(feats), seq.mate_predictions.reshape(-1, 3), link)
+    dist, value = net.decide(feats, net.needs_inputs(flat["own_needs"][:, 3:6], aligned))
+    actions = seq.actions.reshape(length * b, 2)
+    log_prob = dist.log_prob(actions).sum(-1).reshape(length, b)
+    entropy = dist.entropy().sum(-1).reshape(length, b)
+    return log_prob, entropy, value.reshape(length, b), aligned.reshape(length, b, 3)
+
+
+def ppo_update(
+    net: RobotNetwork,
+    optimizer: torch.optim.Optimizer,
+    data: RobotRollout,
+    cfg: TrainConfig,
+    generator: torch.Generator,
+) -> dict[str, float]:
+    """Epochs of clipped PPO over whole sequences; returns the update's mean metrics."""
+    seqs = to_sequences(data, cfg.seq_len)
+    total = seqs.actions.shape[1]
+    size = total // cfg.minibatches
+    train_needs = net.config.trains_predictor
+    sums: dict[str, float] = {}
+    count = 0
+    for _ in range(cfg.epochs):
+        order = torch.randperm(total, generator=generator)
+        for m in range(cfg.minibatches):
+            mb = seqs.select(order[m * size : (m + 1) * size])
+            log_prob, entropy, value, aligned = forward_sequences(net, mb)
+            log_ratio = log_prob - mb.log_probs
+            ratio = log_ratio.exp()
+            adv = mb.advantages
+            if cfg.norm_adv:
+                adv = (adv - adv.mean()) / (adv.std() + 1e-8)
+            pg_loss = torch.max(
+                -adv * ratio, -adv * ratio.clamp(1 - cfg.clip_eps, 1 + cfg.clip_eps)
+            ).mean()
+            v_loss = 0.5 * (value - mb.returns).pow(2).mean()
+            ent = entropy.mean()
+            if train_needs:  # Eq. 8: Huber loss of the aligned prediction
+                needs_loss = F.huber_loss(aligned, mb.labels, delta=net.config.huber_delta)
+            else:
+                needs_loss = torch.zeros(())
+            loss = pg_loss + cfg.vf_coef * v_loss - cfg.ent_coef * ent + cfg.needs_coef * needs_loss
+            optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            grad_norm = torch.nn.utils.clip_grad_norm_(net.parameters(), cfg.max_grad_norm)
+            optimizer.step()
+            with torch.no_grad():
+                stats = {
+                    "losses/policy_loss": pg_loss.item(),
+                    "losses/value_loss": v_loss.item(),
+                    "losses/entropy": ent.item(),
+                    "losses/needs_loss": needs_loss.item(),
+                    "losses/approx_kl": ((ratio - 1) - log_ratio).mean().item(),
+                    "losses/clipfrac": ((ratio - 1).abs() > cfg.clip_eps).float().mean().item(),
+                    "losses/grad_norm": float(grad_norm),
+                }
+            for k, v in stats.items():
+                sums[k] = sums.get(k, 0.0) + v
+            count += 1
+    out = {k: v / count for k, v in sums.items()}
+    var = data.returns.var()
+    out["losses/explained_variance"] = (
+        float(1 - (data.returns - data.values).var() / var) if var > 0 else 0.0
+    )
+    return out

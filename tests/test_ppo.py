@@ -1,0 +1,330 @@
+"""Recurrent PPO: ratio 1 on replay, GAE, gradient flow, determinism, resume, memory task."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+from gymnasium import spaces
+
+from needsrl import EnvConfig
+from needsrl.agents.config import AgentConfig
+from needsrl.agents.runtime import NeedsAgents, to_torch
+from needsrl.configs import apply_overrides
+from needsrl.training.config import TrainConfig
+from needsrl.training.ppo import forward_sequences, to_sequences
+from needsrl.training.rollout import gae
+from needsrl.training.trainer import Trainer
+
+SMALL_ENV = EnvConfig(max_steps=20, n_obstacles=9)
+
+
+def small(**overrides) -> TrainConfig:
+    """A few-second config: 2 worlds, 40-step rollouts cut into 10-step sequences."""
+    base = dict(env=SMALL_ENV, num_envs=2, rollout_steps=40, seq_len=10, minibatches=2, epochs=2)
+    base.update(overrides)
+    return TrainConfig(**base, total_env_steps=base["num_envs"] * base["rollout_steps"] * 2)
+
+
+def test_first_minibatch_ratio_is_one(tmp_path):
+    trainer = Trainer(small(), tmp_path)
+    trainer.collect()  # two episodes per world: sequences cross an episode boundary
+    for a in trainer.trained:
+        buf = trainer.buffers[a]
+        buf.advantages, buf.returns = torch.zeros_like(buf.rewards), torch.zeros_like(buf.rewards)
+        seqs = to_sequences(buf, trainer.cfg.seq_len)
+        assert seqs.starts.sum() > 0, "the test needs an episode start inside the rollout"
+        with torch.no_grad():
+            log_prob, _, value, _ = forward_sequences(trainer.agents.networks[a], seqs)
+        ratio = (log_prob - seqs.log_probs).exp()
+        assert (ratio - 1).abs().max() < 1e-5, (a, (ratio - 1).abs().max())
+        # Sequence c * N + n replays world n from step c * L.
+        assert torch.allclose(value, _values(buf, trainer.cfg.seq_len), atol=1e-5)
+    trainer.close()
+
+
+def _values(buf, seq_len):
+    steps, n = buf.values.shape
+    return buf.values.reshape(steps // seq_len, seq_len, n).transpose(0, 1).reshape(seq_len, -1)
+
+
+def test_lstm_reset_matters_for_the_replay(tmp_path):
+    """Replaying without the episode-start resets changes log-probs: the check has teeth."""
+    trainer = Trainer(small(), tmp_path)
+    trainer.collect()
+    buf = trainer.buffers["uav_0"]
+    buf.advantages, buf.returns = torch.zeros_like(buf.rewards), torch.zeros_like(buf.rewards)
+    seqs = to_sequences(buf, 10)
+    seqs.starts = torch.zeros_like(seqs.starts)
+    with torch.no_grad():
+        log_prob, *_ = forward_sequences(trainer.agents.networks["uav_0"], seqs)
+    assert (log_prob - seqs.log_probs).abs().max() > 1e-4
+    trainer.close()
+
+
+def test_gae_hand_case_with_truncation_bootstrap():
+    gamma, lam = 0.9, 0.5
+    # One world, 3 steps; the episode is truncated after step 1 (step 2 starts a new one).
+    # Truncation: reward of step 1 already holds gamma * V(final obs) = 0.9 * 2.0 = 1.8.
+    rewards = torch.tensor([[1.0], [0.5 + 1.8], [1.0]])
+    values = torch.tensor([[0.4], [0.3], [0.2]])
+    starts = torch.tensor([[1.0], [0.0], [1.0]])
+    last_value, last_start = torch.tensor([0.7]), torch.tensor([0.0])
+    adv, ret = gae(rewards, values, starts, last_value, last_start, gamma, lam)
+    d2 = 1.0 + 0.9 * 0.7 - 0.2  # bootstraps from the value after the rollout
+    d1 = 2.3 - 0.3  # next obs starts a new episode: no V(s_2)
+    d0 = 1.0 + 0.9 * 0.3 - 0.4
+    a2, a1 = d2, d1
+    a0 = d0 + gamma * lam * a1
+    assert torch.allclose(adv[:, 0], torch.tensor([a0, a1, a2]))
+    assert torch.allclose(ret, adv + values)
+
+
+def _agents(config: AgentConfig | None = None) -> tuple[NeedsAgents, dict]:
+    from needsrl import make_vector_env
+
+    env = make_vector_env(SMALL_ENV, 3)
+    obs, infos = env.reset(seed=0)
+    agents = NeedsAgents(
+        {a: env.observation_space(a) for a in env.possible_agents},
+        config or AgentConfig(),
+        env.possible_agents,
+    )
+    env.close()
+    return agents, {"obs": obs, "infos": infos}
+
+
+def test_needs_loss_reaches_predictor_and_alignment_only_in_own_network():
+    agents, data = _agents()
+    obs = {a: to_torch(o) for a, o in data["obs"].items()}
+    obs["uav_0"]["comm"][:, 0] = 1.0  # linked: the teammate's prediction is an input
+    dec = agents.act(obs, agents.initial_states(3), torch.ones(3))
+    label = torch.from_numpy(data["infos"]["uav_0"]["train_label_other_shares"]).float()
+    loss = torch.nn.functional.huber_loss(dec["uav_0"].aligned, label, delta=1.5)
+    loss.backward()
+    uav = agents.networks["uav_0"]
+    for part in (uav.predictor, uav.alignment, uav.map_cnn, uav.lstm):
+        grads = [p.grad for p in part.parameters()]
+        assert any(g is not None and g.abs().sum() > 0 for g in grads), part
+    for a in ("ugv_0", "target_0"):
+        assert all(p.grad is None for p in agents.networks[a].parameters()), a
+
+
+def test_policy_loss_stays_in_own_network():
+    agents, data = _agents()
+    obs = {a: to_torch(o) for a, o in data["obs"].items()}
+    dec = agents.act(obs, agents.initial_states(3), torch.ones(3))
+    (dec["ugv_0"].log_prob.sum() + dec["ugv_0"].value.sum()).backward()
+    assert any(p.grad is not None for p in agents.networks["ugv_0"].actor.parameters())
+    for a in ("uav_0", "target_0"):
+        assert all(p.grad is None for p in agents.networks[a].parameters()), a
+
+
+def _metrics(run_dir) -> list[dict]:
+    rows = [json.loads(line) for line in (run_dir / "metrics.jsonl").read_text().splitlines()]
+    # Timings differ between runs; everything learned must not.
+    return [
+        {
+            k: v
+            for k, v in r.items()
+            if not k.startswith(("perf/", "charts/SPS", "charts/agent_SPS"))
+        }
+        for r in rows
+    ]
+
+
+def test_same_seed_gives_identical_metrics(tmp_path):
+    torch.set_num_threads(1)
+    for name in ("a", "b"):
+        t = Trainer(small(torch_threads=1), tmp_path / name)
+        t.run(progress=False)
+        t.close()
+    assert _metrics(tmp_path / "a") == _metrics(tmp_path / "b")
+
+
+def test_resumed_run_matches_uninterrupted(tmp_path):
+    cfg = small(torch_threads=1, checkpoint_every=1)
+    full = Trainer(cfg, tmp_path / "full")
+    full.run(progress=False)
+    full.close()
+    half = Trainer(
+        apply_overrides(cfg, {"total_env_steps": cfg.env_steps_per_update}), tmp_path / "half"
+    )
+    half.run(progress=False)
+    half.close()
+    resumed = Trainer(cfg, tmp_path / "half", resume=True)
+    assert resumed.update == 1
+    resumed.run(progress=False)
+    resumed.close()
+    assert _metrics(tmp_path / "full") == _metrics(tmp_path / "half")
+
+
+@pytest.mark.parametrize("mode", ["all", "own", "others", "none", "fixed_own", "fixed_others"])
+def test_every_needs_mode_trains(tmp_path, mode):
+    fixed = (0.2, 0.3, 0.5) if mode.startswith("fixed") else None
+    cfg = small(agent=AgentConfig(needs_mode=mode, fixed_shares=fixed))
+    t = Trainer(cfg, tmp_path)
+    history = t.run(progress=False)
+    t.close()
+    assert len(history) == 2
+    for a in ("uav_0", "ugv_0", "target_0"):
+        assert np.isfinite(history[-1][f"losses/{a}/policy_loss"])
+        needs_loss = history[-1][f"losses/{a}/needs_loss"]
+        assert (needs_loss > 0) == cfg.agent.trains_predictor, (a, needs_loss)
+
+
+def test_aux_predictor_trains_the_predictor_in_own_mode(tmp_path):
+    t = Trainer(small(agent=AgentConfig(needs_mode="own", aux_predictor=True)), tmp_path)
+    history = t.run(progress=False)
+    t.close()
+    assert history[-1]["losses/uav_0/needs_loss"] > 0
+
+
+def test_needs_inputs_follow_the_mode():
+    own, others = torch.full((1, 3), 0.2), torch.full((1, 3), 0.7)
+    expect = {
+        "all": (own, others),
+        "own": (own, torch.zeros(1, 3)),
+        "others": (torch.zeros(1, 3), others),
+        "none": (torch.zeros(1, 3), torch.zeros(1, 3)),
+        "fixed_own": (torch.tensor([[0.1, 0.8, 0.1]]), others),
+        "fixed_others": (own, torch.tensor([[0.1, 0.8, 0.1]])),
+    }
+    for mode, (e_own, e_others) in expect.items():
+        fixed = (0.1, 0.8, 0.1) if mode.startswith("fixed") else None
+        agents, _ = _agents(AgentConfig(needs_mode=mode, fixed_shares=fixed))
+        x = agents.networks["uav_0"].needs_inputs(own, others)
+        assert torch.allclose(x, torch.cat([e_own, e_others], 1)), mode
+
+
+@pytest.mark.parametrize(
+    ("overrides", "field"),
+    [
+        ({"rollout_steps": 30}, "rollout_steps"),
+        ({"seq_len": 7}, "seq_len"),
+        ({"target": "teleport"}, "target"),
+        ({"target": "frozen"}, "target_checkpoint"),
+        ({"gamma": 1.5}, "gamma"),
+        ({"agent.needs_mode": "some"}, "agent.needs_mode"),
+        ({"agent.needs_mode": "fixed_own"}, "agent.fixed_shares"),
+        ({"agent.fixed_shares": [0.5, 0.5, 0.5]}, "agent.fixed_shares"),
+        ({"minibatches": 1000}, "minibatches"),
+    ],
+)
+def test_bad_train_config_names_the_field(overrides, field):
+    with pytest.raises(ValueError) as err:
+        apply_overrides(TrainConfig(), overrides)
+    assert field in str(err.value).split(":")[0], str(err.value)
+
+
+def test_corrupt_or_foreign_checkpoint_is_refused(tmp_path):
+    t = Trainer(small(), tmp_path / "run")
+    t.run(progress=False)
+    t.close()
+    ckpt = tmp_path / "run" / "checkpoint.pt"
+    good = ckpt.read_bytes()
+    ckpt.write_bytes(good[: len(good) // 2])
+    with pytest.raises(ValueError, match="not a readable needsrl checkpoint"):
+        Trainer(small(), tmp_path / "run", resume=True)
+    ckpt.write_bytes(good)
+    with pytest.raises(ValueError, match="differs in .*num_envs"):
+        Trainer(small(num_envs=4), tmp_path / "run", resume=True)
+    with pytest.raises(ValueError, match="no checkpoint"):
+        Trainer(small(), tmp_path / "empty", resume=True)
+
+
+class CueEnv:
+    """A memory task with VectorTrackingEnv's interface: a cue (+1 or -1) is shown only at
+    the first of ``length`` steps; the last step pays +1 when the action's x has the cue's
+    sign, -1 otherwise. Without memory the best success rate is 0.5."""
+
+    possible_agents = ["target_0"]
+
+    def __init__(self, n: int, length: int = 5) -> None:
+        self.num_envs, self.length = n, length
+        self.space = spaces.Dict(
+            {
+                "map": spaces.Box(0, 1, (6, 4, 4), np.uint8),
+                "vector": spaces.Box(-1, 1, (2,), np.float32),
+                "own_needs": spaces.Box(-1, 1, (6,), np.float32),
+            }
+        )
+        self.rng = np.random.default_rng(0)
+
+    def observation_space(self, agent):
+        return self.space
+
+    def _obs(self):
+        vec = np.zeros((self.num_envs, 2), np.float32)
+        vec[:, 0] = self.cue * (self.t == 0)
+        vec[:, 1] = self.t / self.length
+        n = self.num_envs
+        obs = {
+            "map": np.zeros((n, 6, 4, 4), np.uint8),
+            "vector": vec,
+            "own_needs": np.zeros((n, 6), np.float32),
+        }
+        return {"target_0": obs}, {"target_0": {"train_label_other_shares": np.full((n, 3), 1 / 3)}}
+
+    def reset(self, seed=None):
+        self.rng = np.random.default_rng(seed)
+        self.t = 0
+        self.cue = self.rng.choice([-1.0, 1.0], self.num_envs)
+        return self._obs()
+
+    def episode_starts(self):
+        return [None] * self.num_envs
+
+    def step(self, actions):
+        self.t += 1
+        done = self.t == self.length
+        x = actions["target_0"][:, 0]
+        reward = np.where(np.sign(x) == self.cue, 1.0, -1.0) if done else np.zeros(self.num_envs)
+        trunc = np.full(self.num_envs, done)
+        infos = {}
+        if done:
+            final_obs, _ = self._obs()
+            infos["final_observation"] = final_obs
+            infos["final_info"] = {
+                "target_0": {"success": reward > 0, "tracked_fraction": (reward > 0).astype(float)}
+            }
+            self.t = 0
+            self.cue = self.rng.choice([-1.0, 1.0], self.num_envs)
+        obs, info = self._obs()
+        infos.update(info)
+        return (
+            obs,
+            {"target_0": reward},
+            {"target_0": np.zeros(self.num_envs, bool)},
+            {"target_0": trunc},
+            infos,
+        )
+
+    def close(self):
+        pass
+
+
+def test_recurrent_path_solves_a_memory_task(tmp_path):
+    torch.set_num_threads(1)
+    env_cfg = EnvConfig(max_steps=5)
+    cfg = TrainConfig(
+        env=env_cfg,
+        num_envs=16,
+        rollout_steps=20,
+        seq_len=5,
+        minibatches=4,
+        epochs=4,
+        total_env_steps=16 * 20 * 60,
+        gamma=0.99,
+        critic_lr=1e-3,
+        torch_threads=1,
+        seed=1,
+    )
+    trainer = Trainer(cfg, tmp_path, env=CueEnv(16))
+    history = trainer.run(progress=False)
+    trainer.close()
+    late = np.mean([h["charts/success_rate"] for h in history[-5:]])
+    print("memory task success over the last 5 updates:", late)
+    assert late >= 0.9

@@ -174,7 +174,7 @@ class RobotNetwork(nn.Module):
         """Policy distribution over the 2-D action and the value, ``[B, 2]`` and ``[B]``."""
         x = torch.cat([features, needs], dim=-1)
         mean = torch.tanh(self.actor(x))
-        dist = Normal(mean, self.log_std.exp().expand_as(mean))
+        dist = Normal(mean, self.log_std.exp().expand_as(mean), validate_args=False)
         return dist, self.critic(x).squeeze(-1)
 
     def parameter_groups(self, actor_lr: float, critic_lr: float) -> list[dict]:

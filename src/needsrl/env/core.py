@@ -245,7 +245,19 @@ class TrackingCore:
                 extra[:, 1:] /= cfg.goal_scale
             else:
                 sees = in_view[:, i].astype(np.float64)
-                extra = np.stack([sees, cos_h[:, iT] * sees, sin_h[:, iT] * sees], 1)
+                # Where the target is, in this robot's frame: the map's target cell as numbers.
+                rel = (p[:, iT] - p[:, i]) * (sees / cfg.robot(a).obs_range)[:, None]
+                c, s = cos_h[:, i], sin_h[:, i]
+                extra = np.stack(
+                    [
+                        sees,
+                        cos_h[:, iT] * sees,
+                        sin_h[:, iT] * sees,
+                        c * rel[:, 0] + s * rel[:, 1],
+                        -s * rel[:, 0] + c * rel[:, 1],
+                    ],
+                    1,
+                )
             o = {
                 "map": maps[a],
                 "vector": np.concatenate([base[:, i], extra], 1).astype(np.float32),

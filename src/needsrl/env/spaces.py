@@ -13,9 +13,11 @@ from needsrl.world.config import TARGET, EnvConfig
 TEAM_VECTOR = (
     "x", "y", "last_vx", "last_vy", "heading_cos", "heading_sin",
     "target_in_view", "target_heading_cos", "target_heading_sin",
+    "target_forward", "target_left",
 )  # fmt: skip
 """Features of a team robot's ``"vector"``: own position / (arena/2), last action, heading,
-and the target's orientation while it is in this robot's view (zeros otherwise)."""
+and, while the target is in this robot's view (zeros otherwise), its orientation and its
+offset in this robot's frame divided by obs_range (the map's target cell, as coordinates)."""
 TARGET_VECTOR = (
     "x", "y", "last_vx", "last_vy", "heading_cos", "heading_sin",
     "pursuer_in_view", "destination_forward", "destination_left", "destination_distance",
@@ -57,7 +59,7 @@ def observation_space(
         low = np.array([-1] * 6 + [0, -reach, -reach, 0], np.float32)
         high = np.array([1] * 7 + [reach, reach, reach], np.float32)
     else:
-        low = np.array([-1] * 6 + [0, -1, -1], np.float32)
+        low = np.array([-1] * 6 + [0, -1, -1, -1, -1], np.float32)
         high = np.ones(len(TEAM_VECTOR), np.float32)
     parts: dict[str, spaces.Space] = {
         "map": map_space(sensors[agent]),

@@ -36,8 +36,8 @@ class TrainConfig:
     """Also stop (at an update boundary) after this many minutes of wall time."""
     actor_lr: float = 1e-3
     """Adam learning rate of everything but the critic head (the paper's actor rate)."""
-    critic_lr: float = 1e-4
-    """Adam learning rate of the critic head (the paper's value)."""
+    critic_lr: float = 1e-3
+    """Adam learning rate of the critic head. The paper's 1e-4 leaves our critic at the mean return (explained variance 0 after 300k env-steps; see BENCHMARKS.md), so the default is the actor's rate."""
     gamma: float = 0.9
     """Discount factor (the paper's value)."""
     gae_lambda: float = 0.95

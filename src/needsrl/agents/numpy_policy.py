@@ -1,0 +1,134 @@
+"""A robot's trained decision path in plain NumPy, for batch-1 control on a robot.
+
+PyTorch's per-operator overhead dominates a single decision of these small networks (about
+1 ms per robot eagerly); the same arithmetic as NumPy matrix products takes a fraction of
+that. :class:`NumpyPolicy` copies a :class:`RobotNetwork`'s weights and computes its mean
+action (the deterministic policy), its LSTM state and its need prediction; the tests check
+it against the network to float32 precision.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from needsrl.agents.networks import MapCNN, RobotNetwork
+
+
+def _np(t) -> np.ndarray:
+    return t.detach().cpu().numpy().astype(np.float32)
+
+
+class _Conv:
+    """A 3x3, stride-2, padding-1 convolution as one gather and one matrix product."""
+
+    def __init__(self, weight: np.ndarray, bias: np.ndarray, in_hw: tuple[int, int]) -> None:
+        out_c, in_c, k, _ = weight.shape
+        h, w = in_hw
+        self.out_hw = ((h + 1) // 2, (w + 1) // 2)
+        rows = np.arange(self.out_hw[0]) * 2
+        cols = np.arange(self.out_hw[1]) * 2
+        # Padded-input flat index of every (output pixel, in_channel, ky, kx) tap.
+        c, ky, kx = np.meshgrid(np.arange(in_c), np.arange(k), np.arange(k), indexing="ij")
+        r = rows[:, None, None, None, None] + ky[None, None]
+        q = cols[None, :, None, None, None] + kx[None, None]
+        flat = (c[None, None] * (h + 2) + r) * (w + 2) + q
+        self.index = flat.reshape(self.out_hw[0] * self.out_hw[1], -1)
+        self.in_shape = (in_c, h, w)
+        self.weight = weight.reshape(out_c, -1).T.copy()  # [in_c * k * k, out_c]
+        self.bias = bias
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        """``[C, H, W]`` -> ``[out_c, H', W']`` (ReLU applied)."""
+        padded = np.zeros((self.in_shape[0], self.in_shape[1] + 2, self.in_shape[2] + 2), np.float32)
+        padded[:, 1:-1, 1:-1] = x
+        out = np.maximum(padded.reshape(-1)[self.index] @ self.weight + self.bias, 0.0)
+        return out.T.reshape(-1, *self.out_hw)
+
+
+class _CNN:
+    def __init__(self, cnn: MapCNN, shape: tuple[int, int, int]) -> None:
+        conv1, conv2 = cnn.net[0], cnn.net[2]
+        self.c1 = _Conv(_np(conv1.weight), _np(conv1.bias), shape[1:])
+        self.c2 = _Conv(_np(conv2.weight), _np(conv2.bias), self.c1.out_hw)
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        return self.c2(self.c1(x)).reshape(-1)
+
+
+def _linear(layer) -> tuple[np.ndarray, np.ndarray]:
+    return _np(layer.weight).T.copy(), _np(layer.bias)
+
+
+def _sigmoid(x: np.ndarray) -> np.ndarray:
+    return 1.0 / (1.0 + np.exp(-x))
+
+
+def _softmax(x: np.ndarray) -> np.ndarray:
+    e = np.exp(x - x.max())
+    return e / e.sum()
+
+
+class NumpyPolicy:
+    """The mean-action policy of one robot's network, for one world at a time."""
+
+    def __init__(self, net: RobotNetwork, obs_shapes: dict[str, tuple[int, ...]]) -> None:
+        self.config, self.team = net.config, net.team
+        self.cnn = _CNN(net.map_cnn, obs_shapes["map"])
+        self.mate_cnn = _CNN(net.mate_cnn, obs_shapes["comm_map"]) if net.mate_cnn else None
+        self.mlp = [_linear(net.mlp[0]), _linear(net.mlp[2])]
+        lstm = net.lstm
+        self.w_ih, self.w_hh = _np(lstm.weight_ih).T.copy(), _np(lstm.weight_hh).T.copy()
+        self.b_lstm = _np(lstm.bias_ih) + _np(lstm.bias_hh)
+        self.heads = [[_linear(h[0]), _linear(h[2])] for h in net.predictor.heads]
+        self.align = None
+        if net.alignment is not None:
+            self.align = [_linear(net.alignment.net[0]), _linear(net.alignment.net[2])]
+        self.actor = [_linear(net.actor[i]) for i in (0, 2, 4)]
+        self.fixed = _np(net.fixed_shares)
+        self.dim = net.config.feature_dim
+
+    def initial_state(self) -> tuple[np.ndarray, np.ndarray]:
+        return np.zeros(self.dim, np.float32), np.zeros(self.dim, np.float32)
+
+    def __call__(
+        self,
+        obs: dict[str, np.ndarray],
+        state: tuple[np.ndarray, np.ndarray],
+        mate_prediction: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray], np.ndarray]:
+        """``(action [2], new LSTM state, own prediction [3])`` for one observation."""
+        parts = [self.cnn(obs["map"].astype(np.float32)), obs["vector"]]
+        link = np.zeros(1, np.float32)
+        if self.mate_cnn is not None:
+            link = obs["comm"][:1]
+            parts += [self.mate_cnn(obs["comm_map"].astype(np.float32)) * link, link]
+        x = np.concatenate(parts)
+        for w, b in self.mlp:
+            x = np.maximum(x @ w + b, 0.0)
+        h, c = state
+        gates = x @ self.w_ih + h @ self.w_hh + self.b_lstm
+        i, f, g, o = np.split(gates, 4)
+        c = _sigmoid(f) * c + _sigmoid(i) * np.tanh(g)
+        h = _sigmoid(o) * np.tanh(c)
+        outs: list[np.ndarray] = []
+        for (w1, b1), (w2, b2) in self.heads:
+            z = np.concatenate([h, *outs])
+            outs.append(np.maximum(z @ w1 + b1, 0.0) @ w2 + b2)
+        prediction = _softmax(np.concatenate(outs))
+        aligned = prediction
+        if self.align is not None:
+            mate = np.zeros(3, np.float32) if mate_prediction is None else mate_prediction
+            z = np.concatenate([prediction, mate * link, link])
+            (w1, b1), (w2, b2) = self.align
+            aligned = _softmax(np.log(prediction + 1e-6) + np.maximum(z @ w1 + b1, 0.0) @ w2 + b2)
+        cfg, own = self.config, obs["own_needs"][3:6]
+        zeros = np.zeros(3, np.float32)
+        own_in = own if cfg.uses_own else (self.fixed if cfg.needs_mode == "fixed_own" else zeros)
+        if cfg.uses_others:
+            others_in = aligned
+        else:
+            others_in = self.fixed if cfg.needs_mode == "fixed_others" else zeros
+        z = np.concatenate([h, own_in, others_in])
+        (w1, b1), (w2, b2), (w3, b3) = self.actor
+        action = np.tanh(np.tanh(np.tanh(z @ w1 + b1) @ w2 + b2) @ w3 + b3)
+        return action, (h, c), prediction

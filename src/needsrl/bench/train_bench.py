@@ -1,0 +1,157 @@
+"""``needsrl bench train`` and ``needsrl bench learn``: training speed, latency, learning.
+
+* ``train``: end-to-end training throughput with the default config (three learning robots:
+  environment, batched inference and PPO updates), where the time goes, and the batch-1
+  decision latency of each robot's network.
+* ``learn``: a default-config run of at most ``minutes`` minutes, then its team against the
+  scripted ``evasive`` target over 100 evaluation episodes, beside a random, a static and the
+  scripted ``greedy_pursuit`` team on the same episodes, and the learning curve.
+"""
+
+from __future__ import annotations
+
+import shutil
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from needsrl.agents.runtime import NeedsAgents, to_torch
+from needsrl.bench.env_bench import machine
+from needsrl.configs import apply_overrides
+from needsrl.env.vector import VectorTrackingEnv
+from needsrl.training.config import TrainConfig
+from needsrl.training.trainer import Trainer
+
+
+def latency(cfg: TrainConfig, repeats: int = 2000) -> dict[str, float]:
+    """Milliseconds per decision of one robot's network at batch 1 (1 torch thread)."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    env = VectorTrackingEnv(cfg.env, 1)
+    obs, _ = env.reset(seed=0)
+    agents = NeedsAgents({a: env.observation_space(a) for a in env.possible_agents}, cfg.agent, env.possible_agents)
+    t_obs = {a: to_torch(o) for a, o in obs.items()}
+    states, starts = agents.initial_states(1), torch.zeros(1)
+    out = {}
+    with torch.inference_mode():
+        for a in env.possible_agents:
+            for _ in range(200):
+                agents.act(t_obs, states, starts, agents=[a])
+            t0 = time.perf_counter()
+            for _ in range(repeats):
+                agents.act(t_obs, states, starts, agents=[a])
+            out[a] = (time.perf_counter() - t0) / repeats * 1e3
+        t0 = time.perf_counter()
+        for _ in range(repeats):
+            agents.act(t_obs, states, starts)
+        out["all three, with the exchange"] = (time.perf_counter() - t0) / repeats * 1e3
+    env.close()
+    torch.set_num_threads(threads)
+    return out
+
+
+def run_train_bench(updates: int = 8) -> str:
+    """Throughput of ``updates`` default-config updates after one warm-up update."""
+    cfg = TrainConfig()
+    out = Path(tempfile.mkdtemp(prefix="needsrl-bench-"))
+    try:
+        warm = apply_overrides(cfg, {"total_env_steps": cfg.env_steps_per_update * (updates + 1)})
+        trainer = Trainer(warm, out)
+        history = trainer.run(progress=False)[1:]
+        trainer.close()
+    finally:
+        shutil.rmtree(out, ignore_errors=True)
+    env_s = sum(h["perf/env_seconds"] for h in history)
+    inf_s = sum(h["perf/inference_seconds"] for h in history)
+    upd_s = sum(h["perf/update_seconds"] for h in history)
+    total = sum(cfg.env_steps_per_update / h["charts/SPS"] for h in history)
+    steps = cfg.env_steps_per_update * len(history)
+    robots = 3
+    lat = latency(cfg)
+    lines = [
+        f"Machine: {machine()}; torch {torch.__version__}, {cfg.torch_threads} threads",
+        "",
+        f"Default config: {cfg.num_envs} worlds x {cfg.rollout_steps} steps per update, "
+        f"{cfg.epochs} epochs x {cfg.minibatches} minibatches of {cfg.seq_len}-step sequences, "
+        f"3 learning robots; {len(history)} updates after a warm-up.",
+        "",
+        "| | value |",
+        "|---|---:|",
+        f"| env-steps | {steps} |",
+        f"| seconds | {total:.1f} |",
+        f"| env-steps/s | {steps / total:,.0f} |",
+        f"| **agent-steps/s** (robots x env-steps / s) | **{robots * steps / total:,.0f}** |",
+        f"| time in the environment | {env_s / total:.0%} |",
+        f"| time in inference (3 networks, batched) | {inf_s / total:.0%} |",
+        f"| time in PPO updates (3 robots) | {upd_s / total:.0%} |",
+        "",
+        "Batch-1 decision latency (ms per call, 1 thread):",
+        "",
+        "| network | ms |",
+        "|---|---:|",
+    ]
+    lines += [f"| {a} | {ms:.3f} |" for a, ms in lat.items()]
+    return "\n".join(lines)
+
+
+def run_learn_bench(minutes: float = 30.0, out: str | Path = "runs/bench-learn", episodes: int = 100) -> str:
+    """Train the default config for at most ``minutes``, then evaluate against ``evasive``."""
+    from needsrl.experiments.evaluate import evaluate_run, evaluate_scripted
+    from needsrl.training.logger import read_metrics
+
+    out = Path(out)
+    if out.exists():
+        shutil.rmtree(out)
+    cfg = apply_overrides(TrainConfig(), {"max_minutes": minutes, "total_env_steps": 10**9})
+    t0 = time.perf_counter()
+    trainer = Trainer(cfg, out)
+    trainer.run(progress=False)
+    trainer.close()
+    wall = time.perf_counter() - t0
+    learned = [evaluate_run(out, episodes, "evasive", sampled=s) for s in (False, True)]
+    base = [evaluate_scripted(t, "evasive", episodes, cfg.env) for t in ("random", "static", "greedy_pursuit")]
+    curve = plot_curve(read_metrics(out), out / "learning_curve.png")
+    rows = [
+        f"| learned team, mean actions | {learned[0]['success_rate']:.2f} | {learned[0]['tracked_fraction']:.3f} | {learned[0]['team_return']:.1f} |",
+        f"| learned team, sampled actions | {learned[1]['success_rate']:.2f} | {learned[1]['tracked_fraction']:.3f} | {learned[1]['team_return']:.1f} |",
+    ]
+    rows += [f"| {b['team']} team | {b['success_rate']:.2f} | {b['tracked_fraction']:.3f} | {b['team_return']:.1f} |" for b in base]
+    return "\n".join(
+        [
+            f"Machine: {machine()}; torch {torch.__version__}",
+            "",
+            f"Training: default config (needs_mode all, learning target), {trainer.update} updates, "
+            f"{trainer.env_steps:,} env-steps in {wall / 60:.1f} min wall time.",
+            f"Evaluation: {episodes} episodes of {cfg.env.max_steps} steps against the scripted "
+            "evasive target, evaluation seeds (distinct from training).",
+            "",
+            "| team | success rate | tracked fraction | team return |",
+            "|---|---:|---:|---:|",
+            *rows,
+            "",
+            f"Learning curve: {curve}",
+        ]
+    )
+
+
+def plot_curve(rows: list[dict], path: Path) -> Path:
+    """Training success rate and team return per update (against the learning target)."""
+    from matplotlib.figure import Figure
+
+    steps = np.array([r["global_step"] for r in rows])
+    fig = Figure(figsize=(9, 3.5))
+    ax1, ax2 = fig.subplots(1, 2)
+    ax1.plot(steps, [r.get("charts/success_rate", np.nan) for r in rows])
+    ax1.set(xlabel="env-steps", ylabel="success rate (training episodes)", ylim=(0, 1.05))
+    ax2.plot(steps, [r.get("charts/team_return", np.nan) for r in rows], label="team")
+    ax2.plot(steps, [r.get("charts/return_target_0", np.nan) for r in rows], label="target")
+    ax2.set(xlabel="env-steps", ylabel="episode return")
+    ax2.legend()
+    for ax in (ax1, ax2):
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    return path

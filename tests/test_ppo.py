@@ -53,6 +53,10 @@ def _values(buf, seq_len):
 def test_lstm_reset_matters_for_the_replay(tmp_path):
     """Replaying without the episode-start resets changes log-probs: the check has teeth."""
     trainer = Trainer(small(), tmp_path)
+    torch.manual_seed(0)
+    with torch.no_grad():  # away from the initialisation, where actions barely depend on state
+        for p in trainer.agents.networks["uav_0"].parameters():
+            p += 0.1 * torch.randn_like(p)
     trainer.collect()
     buf = trainer.buffers["uav_0"]
     buf.advantages, buf.returns = torch.zeros_like(buf.rewards), torch.zeros_like(buf.rewards)
@@ -60,7 +64,7 @@ def test_lstm_reset_matters_for_the_replay(tmp_path):
     seqs.starts = torch.zeros_like(seqs.starts)
     with torch.no_grad():
         log_prob, *_ = forward_sequences(trainer.agents.networks["uav_0"], seqs)
-    assert (log_prob - seqs.log_probs).abs().max() > 1e-4
+    assert (log_prob - seqs.log_probs).abs().max() > 1e-3
     trainer.close()
 
 

@@ -39,7 +39,9 @@ class _Conv:
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         """``[C, H, W]`` -> ``[out_c, H', W']`` (ReLU applied)."""
-        padded = np.zeros((self.in_shape[0], self.in_shape[1] + 2, self.in_shape[2] + 2), np.float32)
+        padded = np.zeros(
+            (self.in_shape[0], self.in_shape[1] + 2, self.in_shape[2] + 2), np.float32
+        )
         padded[:, 1:-1, 1:-1] = x
         out = np.maximum(padded.reshape(-1)[self.index] @ self.weight + self.bias, 0.0)
         return out.T.reshape(-1, *self.out_hw)

@@ -32,7 +32,9 @@ def latency(cfg: TrainConfig, repeats: int = 2000) -> dict[str, float]:
     torch.set_num_threads(1)
     env = VectorTrackingEnv(cfg.env, 1)
     obs, _ = env.reset(seed=0)
-    agents = NeedsAgents({a: env.observation_space(a) for a in env.possible_agents}, cfg.agent, env.possible_agents)
+    agents = NeedsAgents(
+        {a: env.observation_space(a) for a in env.possible_agents}, cfg.agent, env.possible_agents
+    )
     t_obs = {a: to_torch(o) for a, o in obs.items()}
     states, starts = agents.initial_states(1), torch.zeros(1)
     out = {}
@@ -97,7 +99,9 @@ def run_train_bench(updates: int = 8) -> str:
     return "\n".join(lines)
 
 
-def run_learn_bench(minutes: float = 30.0, out: str | Path = "runs/bench-learn", episodes: int = 100) -> str:
+def run_learn_bench(
+    minutes: float = 30.0, out: str | Path = "runs/bench-learn", episodes: int = 100
+) -> str:
     """Train the default config for at most ``minutes``, then evaluate against ``evasive``."""
     from needsrl.experiments.evaluate import evaluate_run, evaluate_scripted
     from needsrl.training.logger import read_metrics
@@ -112,13 +116,19 @@ def run_learn_bench(minutes: float = 30.0, out: str | Path = "runs/bench-learn",
     trainer.close()
     wall = time.perf_counter() - t0
     learned = [evaluate_run(out, episodes, "evasive", sampled=s) for s in (False, True)]
-    base = [evaluate_scripted(t, "evasive", episodes, cfg.env) for t in ("random", "static", "greedy_pursuit")]
+    base = [
+        evaluate_scripted(t, "evasive", episodes, cfg.env)
+        for t in ("random", "static", "greedy_pursuit")
+    ]
     curve = plot_curve(read_metrics(out), out / "learning_curve.png")
     rows = [
         f"| learned team, mean actions | {learned[0]['success_rate']:.2f} | {learned[0]['tracked_fraction']:.3f} | {learned[0]['team_return']:.1f} |",
         f"| learned team, sampled actions | {learned[1]['success_rate']:.2f} | {learned[1]['tracked_fraction']:.3f} | {learned[1]['team_return']:.1f} |",
     ]
-    rows += [f"| {b['team']} team | {b['success_rate']:.2f} | {b['tracked_fraction']:.3f} | {b['team_return']:.1f} |" for b in base]
+    rows += [
+        f"| {b['team']} team | {b['success_rate']:.2f} | {b['tracked_fraction']:.3f} | {b['team_return']:.1f} |"
+        for b in base
+    ]
     return "\n".join(
         [
             f"Machine: {machine()}; torch {torch.__version__}",

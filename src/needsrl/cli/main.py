@@ -45,6 +45,14 @@ def cmd_bench(args: argparse.Namespace) -> int:
         from needsrl.bench.env_bench import run
 
         print(run(seconds=args.seconds, num_envs=args.num_envs, seed=args.seed))
+    elif args.what == "train":
+        from needsrl.bench.train_bench import run_train_bench
+
+        print(run_train_bench(updates=args.updates))
+    elif args.what == "learn":
+        from needsrl.bench.train_bench import run_learn_bench
+
+        print(run_learn_bench(minutes=args.minutes, out=args.out))
     else:
         from needsrl.bench.env_bench import machine
         from needsrl.sensing.check import map_agreement
@@ -146,8 +154,13 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--json", action="store_true", help="print JSON")
     e.set_defaults(func=cmd_evaluate)
 
-    b = sub.add_parser("bench", help="measure speed (env) or map/Bullet agreement (maps)")
-    b.add_argument("what", choices=["env", "maps"])
+    b = sub.add_parser(
+        "bench", help="env speed, map/Bullet agreement, training speed, learning (BENCHMARKS.md)"
+    )
+    b.add_argument("what", choices=["env", "maps", "train", "learn"])
+    b.add_argument("--updates", type=int, default=8, help="timed PPO updates (train)")
+    b.add_argument("--minutes", type=float, default=30.0, help="training budget (learn)")
+    b.add_argument("--out", type=Path, default=Path("runs/bench-learn"), help="run folder (learn)")
     b.add_argument("--seconds", type=float, default=8.0, help="seconds per measurement")
     b.add_argument("--num-envs", type=int, default=16, help="worlds in the vector env")
     b.add_argument("--layouts", type=int, default=20, help="random layouts (maps)")

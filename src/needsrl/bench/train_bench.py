@@ -27,7 +27,9 @@ from needsrl.training.trainer import Trainer
 
 
 def latency(cfg: TrainConfig, repeats: int = 2000) -> dict[str, float]:
-    """Milliseconds per decision of one robot's network at batch 1 (1 torch thread)."""
+    """Milliseconds per batch-1 decision of each robot: torch (1 thread) and NumPy paths."""
+    from needsrl.agents.numpy_policy import NumpyPolicy
+
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     env = VectorTrackingEnv(cfg.env, 1)
@@ -45,11 +47,22 @@ def latency(cfg: TrainConfig, repeats: int = 2000) -> dict[str, float]:
             t0 = time.perf_counter()
             for _ in range(repeats):
                 agents.act(t_obs, states, starts, agents=[a])
-            out[a] = (time.perf_counter() - t0) / repeats * 1e3
+            out[f"{a}, torch (act: sample, log-prob, value)"] = (time.perf_counter() - t0) / repeats * 1e3
         t0 = time.perf_counter()
         for _ in range(repeats):
             agents.act(t_obs, states, starts)
-        out["all three, with the exchange"] = (time.perf_counter() - t0) / repeats * 1e3
+        out["all three, torch, with the exchange"] = (time.perf_counter() - t0) / repeats * 1e3
+    for a in env.possible_agents:
+        shapes = {k: s.shape for k, s in env.observation_space(a).spaces.items()}
+        policy = NumpyPolicy(agents.networks[a], shapes)
+        one = {k: v[0] for k, v in obs[a].items()}
+        state, mate = policy.initial_state(), np.full(3, 1 / 3, np.float32)
+        for _ in range(200):
+            policy(one, state, mate)
+        t0 = time.perf_counter()
+        for _ in range(repeats):
+            policy(one, state, mate)
+        out[f"{a}, NumpyPolicy (mean action)"] = (time.perf_counter() - t0) / repeats * 1e3
     env.close()
     torch.set_num_threads(threads)
     return out

@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: setup run test lint bench clean
+.PHONY: setup run demo test lint bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -16,7 +16,13 @@ $(STAMP): pyproject.toml
 
 setup: $(STAMP)  ## create .venv and install needsrl with its dev and train extras
 
-run: setup  ## the main job: a scripted episode written as a GIF and a needs plot
+run: setup  ## the main job: a short training run, its evaluation, and its episode GIF
+	rm -rf runs/quick
+	$(BIN)/needsrl train --out runs/quick --quiet total_env_steps=32000
+	$(BIN)/needsrl evaluate runs/quick --episodes 100 --target evasive
+	$(BIN)/needsrl render --run runs/quick --out runs/quick/render --target evasive
+
+demo: setup  ## a scripted episode (greedy team vs evasive target) as a GIF and a needs plot
 	$(BIN)/needsrl render --episodes 1 --out runs/demo
 
 test: setup  ## the test suite
@@ -29,6 +35,8 @@ lint: setup
 bench: setup  ## the benchmarks recorded in BENCHMARKS.md
 	$(BIN)/needsrl bench env
 	$(BIN)/needsrl bench maps
+	$(BIN)/needsrl bench train
+	$(BIN)/needsrl bench learn --minutes 30
 
 clean:
 	rm -rf $(VENV) runs .pytest_cache .ruff_cache .hypothesis

@@ -19,42 +19,55 @@ def _np(t) -> np.ndarray:
 
 
 class _Conv:
-    """A 3x3, stride-2, padding-1 convolution as one gather and one matrix product."""
+    """A 3x3, stride-2, padding-1 convolution as one gather and one matrix product.
 
-    def __init__(self, weight: np.ndarray, bias: np.ndarray, in_hw: tuple[int, int]) -> None:
+    Activations are channel-last ``[pixels, channels]`` flattened; the gather index maps
+    every (output pixel, input channel, ky, kx) tap to its input value, or to a trailing
+    zero for taps in the padding.
+    """
+
+    def __init__(
+        self, weight: np.ndarray, bias: np.ndarray, in_hw: tuple[int, int], channel_last: bool
+    ) -> None:
         out_c, in_c, k, _ = weight.shape
         h, w = in_hw
         self.out_hw = ((h + 1) // 2, (w + 1) // 2)
-        rows = np.arange(self.out_hw[0]) * 2
-        cols = np.arange(self.out_hw[1]) * 2
-        # Padded-input flat index of every (output pixel, in_channel, ky, kx) tap.
-        c, ky, kx = np.meshgrid(np.arange(in_c), np.arange(k), np.arange(k), indexing="ij")
-        r = rows[:, None, None, None, None] + ky[None, None]
-        q = cols[None, :, None, None, None] + kx[None, None]
-        flat = (c[None, None] * (h + 2) + r) * (w + 2) + q
-        self.index = flat.reshape(self.out_hw[0] * self.out_hw[1], -1)
-        self.in_shape = (in_c, h, w)
+        oy, ox, c, ky, kx = np.meshgrid(
+            np.arange(self.out_hw[0]), np.arange(self.out_hw[1]), np.arange(in_c),
+            np.arange(k), np.arange(k), indexing="ij",
+        )  # fmt: skip
+        y, x = oy * 2 + ky - 1, ox * 2 + kx - 1
+        inside = (y >= 0) & (y < h) & (x >= 0) & (x < w)
+        flat = (y * w + x) * in_c + c if channel_last else (c * h + y) * w + x
+        self.index = np.where(inside, flat, in_c * h * w).reshape(
+            self.out_hw[0] * self.out_hw[1], -1
+        )
         self.weight = weight.reshape(out_c, -1).T.copy()  # [in_c * k * k, out_c]
         self.bias = bias
 
-    def __call__(self, x: np.ndarray) -> np.ndarray:
-        """``[C, H, W]`` -> ``[out_c, H', W']`` (ReLU applied)."""
-        padded = np.zeros(
-            (self.in_shape[0], self.in_shape[1] + 2, self.in_shape[2] + 2), np.float32
-        )
-        padded[:, 1:-1, 1:-1] = x
-        out = np.maximum(padded.reshape(-1)[self.index] @ self.weight + self.bias, 0.0)
-        return out.T.reshape(-1, *self.out_hw)
+    def __call__(self, flat_in: np.ndarray) -> np.ndarray:
+        """Flat input (plus the trailing zero) -> ``[pixels, out_c]`` after ReLU."""
+        out = flat_in[self.index] @ self.weight
+        out += self.bias
+        return np.maximum(out, 0.0, out=out)
 
 
 class _CNN:
+    """The map CNN; its output is channel-last (the next layer's rows are permuted to match)."""
+
     def __init__(self, cnn: MapCNN, shape: tuple[int, int, int]) -> None:
         conv1, conv2 = cnn.net[0], cnn.net[2]
-        self.c1 = _Conv(_np(conv1.weight), _np(conv1.bias), shape[1:])
-        self.c2 = _Conv(_np(conv2.weight), _np(conv2.bias), self.c1.out_hw)
+        self.c1 = _Conv(_np(conv1.weight), _np(conv1.bias), shape[1:], channel_last=False)
+        self.c2 = _Conv(_np(conv2.weight), _np(conv2.bias), self.c1.out_hw, channel_last=True)
+        pixels, channels = self.c2.out_hw[0] * self.c2.out_hw[1], conv2.out_channels
+        # Our feature p * C + c is torch's flattened feature c * P + p.
+        p, c = np.meshgrid(np.arange(pixels), np.arange(channels), indexing="ij")
+        self.torch_order = (c * pixels + p).reshape(-1)
+        self._zero = np.zeros(1, np.float32)
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
-        return self.c2(self.c1(x)).reshape(-1)
+        h1 = self.c1(np.concatenate([x.reshape(-1), self._zero]))
+        return self.c2(np.concatenate([h1.reshape(-1), self._zero])).reshape(-1)
 
 
 def _linear(layer) -> tuple[np.ndarray, np.ndarray]:
@@ -78,8 +91,16 @@ class NumpyPolicy:
         self.cnn = _CNN(net.map_cnn, obs_shapes["map"])
         self.mate_cnn = _CNN(net.mate_cnn, obs_shapes["comm_map"]) if net.mate_cnn else None
         self.mlp = [_linear(net.mlp[0]), _linear(net.mlp[2])]
+        # Rows of the first MLP layer follow the inputs: map features, vector, mate, link.
+        w0 = self.mlp[0][0]
+        n_map, n_vec = len(self.cnn.torch_order), obs_shapes["vector"][0]
+        rows = [self.cnn.torch_order, n_map + np.arange(n_vec)]
+        if self.mate_cnn is not None:
+            start = n_map + n_vec
+            rows += [start + self.mate_cnn.torch_order, [start + len(self.mate_cnn.torch_order)]]
+        self.mlp[0] = (w0[np.concatenate(rows)].copy(), self.mlp[0][1])
         lstm = net.lstm
-        self.w_ih, self.w_hh = _np(lstm.weight_ih).T.copy(), _np(lstm.weight_hh).T.copy()
+        self.w_lstm = np.concatenate([_np(lstm.weight_ih).T, _np(lstm.weight_hh).T]).copy()
         self.b_lstm = _np(lstm.bias_ih) + _np(lstm.bias_hh)
         self.heads = [[_linear(h[0]), _linear(h[2])] for h in net.predictor.heads]
         self.align = None
@@ -99,16 +120,16 @@ class NumpyPolicy:
         mate_prediction: np.ndarray | None = None,
     ) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray], np.ndarray]:
         """``(action [2], new LSTM state, own prediction [3])`` for one observation."""
-        parts = [self.cnn(obs["map"].astype(np.float32)), obs["vector"]]
+        parts = [self.cnn(obs["map"]), obs["vector"]]
         link = np.zeros(1, np.float32)
         if self.mate_cnn is not None:
             link = obs["comm"][:1]
-            parts += [self.mate_cnn(obs["comm_map"].astype(np.float32)) * link, link]
+            parts += [self.mate_cnn(obs["comm_map"]) * link, link]
         x = np.concatenate(parts)
         for w, b in self.mlp:
             x = np.maximum(x @ w + b, 0.0)
         h, c = state
-        gates = x @ self.w_ih + h @ self.w_hh + self.b_lstm
+        gates = np.concatenate([x, h]) @ self.w_lstm + self.b_lstm
         i, f, g, o = np.split(gates, 4)
         c = _sigmoid(f) * c + _sigmoid(i) * np.tanh(g)
         h = _sigmoid(o) * np.tanh(c)

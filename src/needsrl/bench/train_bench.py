@@ -47,7 +47,9 @@ def latency(cfg: TrainConfig, repeats: int = 2000) -> dict[str, float]:
             t0 = time.perf_counter()
             for _ in range(repeats):
                 agents.act(t_obs, states, starts, agents=[a])
-            out[f"{a}, torch (act: sample, log-prob, value)"] = (time.perf_counter() - t0) / repeats * 1e3
+            out[f"{a}, torch (act: sample, log-prob, value)"] = (
+                (time.perf_counter() - t0) / repeats * 1e3
+            )
         t0 = time.perf_counter()
         for _ in range(repeats):
             agents.act(t_obs, states, starts)

@@ -24,6 +24,12 @@ def _add_config_args(p: argparse.ArgumentParser) -> None:
 
 
 def cmd_render(args: argparse.Namespace) -> int:
+    if args.run is not None:  # a trained team
+        from needsrl.experiments.render_run import render_run
+
+        target = args.target or "self"
+        print(json.dumps(render_run(args.run, args.out, target=target), default=str))
+        return 0
     from needsrl.render.episode import render_episodes
 
     summaries = render_episodes(
@@ -32,7 +38,7 @@ def cmd_render(args: argparse.Namespace) -> int:
         seed=args.seed,
         config=_env_config(args),
         team_policy=args.team,
-        target_policy=args.target,
+        target_policy=args.target or "evasive",
         fmt=args.format,
     )
     for s in summaries:
@@ -128,7 +134,14 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--out", type=Path, default=Path("runs/render"), help="output folder")
     r.add_argument("--seed", type=int, default=0, help="seed of the first episode")
     r.add_argument("--team", default="greedy_pursuit", help="scripted policy of UAV and UGV")
-    r.add_argument("--target", default="evasive", help="scripted policy of the target")
+    r.add_argument(
+        "--target",
+        default=None,
+        help="the target: a scripted policy (default evasive), or self with --run",
+    )
+    r.add_argument(
+        "--run", type=Path, help="render this trained run's team instead of scripted robots"
+    )
     r.add_argument("--format", choices=["gif", "mp4"], default="gif", help="video format")
     _add_config_args(r)
     r.set_defaults(func=cmd_render)

@@ -1,0 +1,60 @@
+"""The needsrl command line end to end on tiny configs: train, resume, evaluate, render."""
+
+from __future__ import annotations
+
+import json
+
+import torch
+
+from needsrl.cli.main import main
+from needsrl.training.checkpoint import load_checkpoint
+
+TINY = [
+    "env.max_steps=20",
+    "rollout_steps=20",
+    "seq_len=10",
+    "num_envs=2",
+    "minibatches=2",
+    "epochs=1",
+]
+
+
+def test_train_resume_evaluate_render(tmp_path, capsys):
+    run = tmp_path / "run"
+    assert main(["train", "--out", str(run), "--quiet", *TINY, "total_env_steps=40"]) == 0
+    assert (run / "config.yaml").exists() and (run / "metrics.jsonl").exists()
+    assert main(["train", "--out", str(run), "--quiet", *TINY]) == 2  # refuses to overwrite
+    assert "already holds a run" in capsys.readouterr().err
+    assert main(["train", "--resume", str(run), "--quiet", "total_env_steps=80"]) == 0
+    assert len((run / "metrics.jsonl").read_text().splitlines()) == 2
+    capsys.readouterr()
+    assert main(["evaluate", str(run), "--episodes", "3", "--target", "evasive", "--json"]) == 0
+    results = json.loads(capsys.readouterr().out)
+    assert [r["actions"] for r in results] == ["mean", "sampled"]
+    assert all(r["episodes"] == 3 and 0 <= r["success_rate"] <= 1 for r in results)
+    assert (
+        main(["render", "--run", str(run), "--out", str(tmp_path / "gif"), "--target", "evasive"])
+        == 0
+    )
+    assert (tmp_path / "gif" / "episode.gif").exists()
+
+
+def test_frozen_target_plays_a_checkpoint_and_is_not_trained(tmp_path):
+    first = tmp_path / "first"
+    assert main(["train", "--out", str(first), "--quiet", *TINY, "total_env_steps=40"]) == 0
+    second = tmp_path / "second"
+    args = ["target=frozen", f"target_checkpoint={first}", "total_env_steps=40"]
+    assert main(["train", "--out", str(second), "--quiet", *TINY, *args]) == 0
+    a = load_checkpoint(first)["networks"]["target_0"]
+    b = load_checkpoint(second)["networks"]["target_0"]
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    assert "target_0" not in load_checkpoint(second)["optimizers"]
+
+
+def test_bad_input_gives_one_clear_line(tmp_path, capsys):
+    assert main(["train", "--out", str(tmp_path / "r"), "--quiet", "gamma=7"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("needsrl train: error: gamma") and "Traceback" not in err
+    assert main(["render", "--out", str(tmp_path), "uav.obs_range=-1"]) == 2
+    assert "uav.obs_range" in capsys.readouterr().err
+    assert main(["evaluate", str(tmp_path / "missing")]) == 2

@@ -17,6 +17,9 @@ from needsrl.agents.networks import RobotNetwork
 from needsrl.training.config import TrainConfig
 from needsrl.training.rollout import RobotRollout
 
+PER_STEP = ("actions", "log_probs", "advantages", "returns", "starts", "mate_predictions", "labels")
+"""Per-step tensors that a rollout and its sequences share, by name."""
+
 
 @dataclass
 class Sequences:
@@ -39,13 +42,7 @@ class Sequences:
 
         return Sequences(
             obs={k: pick(v) for k, v in self.obs.items()},
-            actions=pick(self.actions),
-            log_probs=pick(self.log_probs),
-            advantages=pick(self.advantages),
-            returns=pick(self.returns),
-            starts=pick(self.starts),
-            mate_predictions=pick(self.mate_predictions),
-            labels=pick(self.labels),
+            **{f: pick(getattr(self, f)) for f in PER_STEP},
             init_states=(self.init_states[0][idx], self.init_states[1][idx]),
         )
 
@@ -64,13 +61,7 @@ def to_sequences(data: RobotRollout, seq_len: int) -> Sequences:
     h, c = data.init_states
     return Sequences(
         obs={k: cut(v) for k, v in data.obs.items()},
-        actions=cut(data.actions),
-        log_probs=cut(data.log_probs),
-        advantages=cut(data.advantages),
-        returns=cut(data.returns),
-        starts=cut(data.starts),
-        mate_predictions=cut(data.mate_predictions),
-        labels=cut(data.labels),
+        **{f: cut(getattr(data, f)) for f in PER_STEP},
         init_states=(h.reshape(chunks * n, -1), c.reshape(chunks * n, -1)),
     )
 

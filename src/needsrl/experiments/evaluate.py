@@ -61,6 +61,28 @@ def _episodes(
     }
 
 
+def load_run(run: str | Path, target: str) -> tuple[TrainConfig, dict, str | None]:
+    """A run's config, checkpoint, and the scripted target policy to play against
+    (``None``: the run's trained target network). ``target``: ``self`` or a policy name."""
+    run = Path(run)
+    cfg = load_yaml(TrainConfig, run / "config.yaml")
+    ckpt = load_checkpoint(run)
+    allowed = ("self", *sorted(POLICIES))
+    if target not in allowed:
+        raise ValueError(f"target: got {target!r}; allowed: one of {allowed}")
+    if target != "self":
+        return cfg, ckpt, target
+    return cfg, ckpt, cfg.target if cfg.target not in ("learn", "frozen") else None
+
+
+def load_agents(cfg: TrainConfig, ckpt: dict, spaces: dict) -> NeedsAgents:
+    """Networks of the robots in ``spaces`` with the checkpoint's weights."""
+    agents = NeedsAgents(spaces, cfg.agent, list(spaces))
+    for a, net in agents.networks.items():
+        net.load_state_dict(ckpt["networks"][a])
+    return agents
+
+
 def evaluate_run(
     run: str | Path,
     episodes: int = 100,
@@ -72,20 +94,9 @@ def evaluate_run(
     """Evaluate a run's team. ``target``: ``self`` (the run's own target: its trained
     network, or the scripted policy it trained against) or a scripted policy name.
     ``sampled`` draws actions from the policies; otherwise the Gaussian means are used."""
-    run = Path(run)
-    cfg = load_yaml(TrainConfig, run / "config.yaml")
-    ckpt = load_checkpoint(run)
-    allowed = ("self", *sorted(POLICIES))
-    if target not in allowed:
-        raise ValueError(f"target: got {target!r}; allowed: one of {allowed}")
-    scripted = None if target == "self" else target
-    if target == "self" and cfg.target not in ("learn", "frozen"):
-        scripted = cfg.target
+    cfg, ckpt, scripted = load_run(run, target)
     env = VectorTrackingEnv(cfg.env, min(num_envs, episodes), target_policy=scripted)
-    spaces = {a: env.observation_space(a) for a in env.possible_agents}
-    agents = NeedsAgents(spaces, cfg.agent, env.possible_agents)
-    for a, net in agents.networks.items():
-        net.load_state_dict(ckpt["networks"][a])
+    agents = load_agents(cfg, ckpt, {a: env.observation_space(a) for a in env.possible_agents})
     torch.manual_seed(seed)
     holder: dict[str, Any] = {}
 

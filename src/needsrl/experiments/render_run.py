@@ -8,14 +8,11 @@ from typing import Any
 import numpy as np
 import torch
 
-from needsrl.agents.runtime import NeedsAgents, to_torch
-from needsrl.configs import load_yaml
+from needsrl.agents.runtime import to_torch
 from needsrl.env.tracking import TrackingEnv
-from needsrl.experiments.evaluate import EVAL_SEED
-from needsrl.policies import POLICIES, make_policy, reset_policy
+from needsrl.experiments.evaluate import EVAL_SEED, load_agents, load_run
+from needsrl.policies import make_policy, reset_policy
 from needsrl.render.episode import EpisodeRecord, plot_needs, write_gif, write_needs_csv
-from needsrl.training.checkpoint import load_checkpoint
-from needsrl.training.config import TrainConfig
 from needsrl.world.config import ROBOTS, TARGET, TEAM
 
 
@@ -24,19 +21,11 @@ def render_run(
 ) -> dict[str, Any]:
     """One evaluation episode of ``run``'s team (mean actions) against ``target``:
     ``self`` (the run's own target) or a scripted policy name."""
-    run, out = Path(run), Path(out_dir)
-    cfg = load_yaml(TrainConfig, run / "config.yaml")
-    ckpt = load_checkpoint(run)
-    allowed = ("self", *sorted(POLICIES))
-    if target not in allowed:
-        raise ValueError(f"target: got {target!r}; allowed: one of {allowed}")
-    scripted = cfg.target if target == "self" and cfg.target not in ("learn", "frozen") else None
-    scripted = target if target != "self" else scripted
+    out = Path(out_dir)
+    cfg, ckpt, scripted = load_run(run, target)
     env = TrackingEnv(cfg.env, render_mode="rgb_array")  # every robot an agent; we drive all
     learned = list(TEAM) if scripted else list(ROBOTS)
-    agents = NeedsAgents({a: env.observation_space(a) for a in learned}, cfg.agent, learned)
-    for a, net in agents.networks.items():
-        net.load_state_dict(ckpt["networks"][a])
+    agents = load_agents(cfg, ckpt, {a: env.observation_space(a) for a in learned})
     target_policy = make_policy(scripted) if scripted else None
     if target_policy is not None:
         reset_policy(target_policy, np.random.default_rng(seed))

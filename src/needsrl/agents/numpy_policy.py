@@ -74,10 +74,6 @@ def _linear(layer) -> tuple[np.ndarray, np.ndarray]:
     return _np(layer.weight).T.copy(), _np(layer.bias)
 
 
-def _sigmoid(x: np.ndarray) -> np.ndarray:
-    return 1.0 / (1.0 + np.exp(-x))
-
-
 def _softmax(x: np.ndarray) -> np.ndarray:
     e = np.exp(x - x.max())
     return e / e.sum()
@@ -102,6 +98,8 @@ class NumpyPolicy:
         lstm = net.lstm
         self.w_lstm = np.concatenate([_np(lstm.weight_ih).T, _np(lstm.weight_hh).T]).copy()
         self.b_lstm = _np(lstm.bias_ih) + _np(lstm.bias_hh)
+        d = net.config.feature_dim
+        self.gate_scale = np.repeat(np.array([0.5, 0.5, 1.0, 0.5], np.float32), d)  # i, f, g, o
         self.heads = [[_linear(h[0]), _linear(h[2])] for h in net.predictor.heads]
         self.align = None
         if net.alignment is not None:
@@ -130,9 +128,10 @@ class NumpyPolicy:
             x = np.maximum(x @ w + b, 0.0)
         h, c = state
         gates = np.concatenate([x, h]) @ self.w_lstm + self.b_lstm
-        i, f, g, o = np.split(gates, 4)
-        c = _sigmoid(f) * c + _sigmoid(i) * np.tanh(g)
-        h = _sigmoid(o) * np.tanh(c)
+        # One tanh for all four gates: sigmoid(z) = (1 + tanh(z / 2)) / 2.
+        i, f, g, o = np.split(np.tanh(gates * self.gate_scale), 4)
+        c = (0.5 + 0.5 * f) * c + (0.5 + 0.5 * i) * g
+        h = (0.5 + 0.5 * o) * np.tanh(c)
         outs: list[np.ndarray] = []
         for (w1, b1), (w2, b2) in self.heads:
             z = np.concatenate([h, *outs])

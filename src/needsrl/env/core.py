@@ -34,6 +34,21 @@ from needsrl.world.state import WorldState
 iA, iG, iT = (ROBOTS.index(a) for a in (UAV, UGV, TARGET))
 
 
+def make_sensors(config: EnvConfig) -> dict[str, MapSensor]:
+    """The semantic camera of each robot: the UAV looks down, the others ahead."""
+    return {
+        UAV: MapSensor(config.uav, top_down=True),
+        UGV: MapSensor(config.ugv, top_down=False),
+        TARGET: MapSensor(config.target, top_down=False),
+    }
+
+
+def acting_robots(config: EnvConfig, target_policy: str | Policy | None) -> list[str]:
+    """The agents: the team alone when a scripted policy drives the target, else all three."""
+    driven = target_policy is not None or config.target_policy is not None
+    return list(TEAM) if driven else list(ROBOTS)
+
+
 @dataclass
 class Batch:
     """What one reset or step returns for all worlds, keyed by agent id."""
@@ -63,12 +78,8 @@ class TrackingCore:
             self.policies = [make_policy(policy) for _ in range(num_envs)]
             if not isinstance(policy, str) or policy not in POLICIES:
                 self.policies = [self.policies[0]] * num_envs
-        self.agents = list(TEAM) if self.policies else list(ROBOTS)
-        self.sensors = {
-            UAV: MapSensor(cfg.uav, top_down=True),
-            UGV: MapSensor(cfg.ugv, top_down=False),
-            TARGET: MapSensor(cfg.target, top_down=False),
-        }
+        self.agents = acting_robots(cfg, target_policy)
+        self.sensors = make_sensors(cfg)
         self.reach = np.array([self.sensors[a].reach for a in ROBOTS])
         self.pad = max(r.obs_range for r in (cfg.uav, cfg.ugv, cfg.target)) + 2.0
         self.needs_model = NeedsModel(cfg)
@@ -77,12 +88,12 @@ class TrackingCore:
         self.rngs: list[np.random.Generator | None] = [None] * num_envs
         self.episode_starts: list[dict | None] = [None] * num_envs
         self.layouts: list[Layout | None] = [None] * num_envs
-        n_boxes = S.max_hazards(cfg) - 1
+        self.n_obstacles = S.n_obstacles(cfg)
+        n_boxes = self.n_obstacles + 4  # the obstacles, then the four wall slabs
         b = num_envs
         self.lo, self.hi = np.zeros((b, n_boxes, 2)), np.zeros((b, n_boxes, 2))
         self.box_codes = np.zeros((b, n_boxes), np.uint8)
         self.hits = np.ones((b, 3, n_boxes), bool)
-        self.n_obstacles = n_boxes - 4
         self.pos = np.zeros((b, 3, 2))
         self.z = np.zeros((b, 3))
         self.heading = np.zeros((b, 3))

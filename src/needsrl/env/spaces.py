@@ -31,10 +31,14 @@ COMM = ("link", "mate_N_E", "mate_N_R", "mate_N_G", "mate_share_E", "mate_share_
 own needs; all zeros out of range (``"comm_map"`` likewise holds the teammate's map)."""
 
 
+def n_obstacles(config: EnvConfig) -> int:
+    """Obstacles in every layout of ``config`` (the fixed layout's, or n_obstacles)."""
+    return len(config.layout) if config.layout is not None else config.n_obstacles
+
+
 def max_hazards(config: EnvConfig) -> int:
     """Most hazards one robot can count in Eq. 1: 4 walls, every obstacle, one robot."""
-    n = len(config.layout) if config.layout is not None else config.n_obstacles
-    return 4 + n + 1
+    return 4 + n_obstacles(config) + 1
 
 
 def needs_bounds(config: EnvConfig, agent: str) -> tuple[np.ndarray, np.ndarray]:

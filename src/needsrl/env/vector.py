@@ -20,7 +20,7 @@ from gymnasium import spaces
 
 from needsrl.configs import from_dict, to_dict
 from needsrl.env import spaces as S
-from needsrl.env.core import TrackingCore, check_actions
+from needsrl.env.core import TrackingCore, acting_robots, check_actions, make_sensors
 from needsrl.policies import Policy
 from needsrl.world.config import TARGET, UAV, UGV, EnvConfig
 from needsrl.world.state import WorldState
@@ -114,10 +114,8 @@ class VectorTrackingEnv:
                 child.close()
                 self._conns.append(parent)
                 self._procs.append(proc)
-            # Spaces only need the sensors' geometry: a core of one world, closed at once.
-            probe = TrackingCore(config, 1, target_policy)
-            agents, sensors = probe.agents, probe.sensors
-            probe.close()
+            # Spaces only need the sensors' geometry; the workers hold the worlds.
+            sensors, agents = make_sensors(config), acting_robots(config, target_policy)
         self.possible_agents = list(agents)
         self.agents = list(agents)
         mates = {UAV: UGV, UGV: UAV, TARGET: None}

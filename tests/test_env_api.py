@@ -198,3 +198,43 @@ def test_bad_actions_are_named():
             }
         )
     venv.close()
+
+
+def test_starts_team_free_target_in_uav_view_destination_far():
+    env = make_env()
+    cfg = env.config
+    for seed in range(20):
+        env.reset(seed=seed)
+        core = env.core
+        p, layout = core.pos[0], core.layouts[0]
+        assert (layout.clearance(p) >= cfg.ugv.radius + cfg.collision_distance - 1e-9).all()
+        d_team = np.hypot(*(p[0] - p[1]))
+        assert cfg.team_spawn_distance[0] - 1e-9 <= d_team <= cfg.team_spawn_distance[1] + 1e-9
+        d_target = np.hypot(*(p[0] - p[2]))
+        assert d_target <= cfg.uav.obs_range and d_target >= cfg.target_spawn_distance[0] - 1e-9
+        assert np.hypot(*(core.destination[0] - p[2])) >= cfg.destination_min_distance
+    env.close()
+
+
+def test_vector_features_carry_target_orientation_and_destination():
+    from conftest import place
+
+    env = make_env(EnvConfig(layout=()))
+    env.reset(seed=0)
+    heading = 0.7
+    place(env, [[0.0, 0.0], [-5.0, 0.0], [4.0, 3.0]], headings=[0.0, 0.0, heading])
+    obs = env.core.observe().obs
+    uav = obs["uav_0"]["vector"][0]
+    # target_in_view, its orientation, its offset / obs_range in the UAV's (world) frame.
+    assert uav[6] == 1.0
+    assert np.allclose(uav[7:9], [np.cos(heading), np.sin(heading)], atol=1e-6)
+    assert np.allclose(uav[9:11], [0.4, 0.3], atol=1e-6)
+    ugv = obs["ugv_0"]["vector"][0]
+    assert ugv[6] == 0.0 and not ugv[7:].any()  # 9 m away: out of its 2 m view, all zeros
+    target = obs["target_0"]["vector"][0]
+    rel = env.core.destination[0] - np.array([4.0, 3.0])
+    c, s = np.cos(heading), np.sin(heading)
+    local = np.array([c * rel[0] + s * rel[1], -s * rel[0] + c * rel[1]]) / env.config.goal_scale
+    assert np.allclose(target[7:9], local, atol=1e-6)
+    assert np.isclose(target[9], np.hypot(*rel) / env.config.goal_scale, atol=1e-6)
+    env.close()

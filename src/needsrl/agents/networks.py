@@ -83,6 +83,25 @@ class NeedsAlignment(nn.Module):
         return torch.softmax(torch.log(own + 1e-6) + self.net(x), dim=-1)
 
 
+def _init_weights(module: nn.Module) -> None:
+    """Orthogonal weights (gain sqrt 2) and zero biases for every layer of ``module``.
+
+    PyTorch's default initialisation shrinks the signal's variance about threefold per
+    layer, so after the CNN, the MLP and the LSTM the features varied by less than 1% across
+    observations and the actor's output was the same in every state; orthogonal layers keep
+    the variation (as CleanRL's ``layer_init``). Output layers are set by their owners after.
+    """
+    for m in module.modules():
+        if isinstance(m, (nn.Linear, nn.Conv2d)):
+            nn.init.orthogonal_(m.weight, math.sqrt(2))
+            nn.init.zeros_(m.bias)
+        elif isinstance(m, nn.LSTMCell):
+            nn.init.orthogonal_(m.weight_ih)
+            nn.init.orthogonal_(m.weight_hh)
+            nn.init.zeros_(m.bias_ih)
+            nn.init.zeros_(m.bias_hh)
+
+
 def _mlp(inp: int, hidden: tuple[int, int], out: int) -> nn.Sequential:
     return nn.Sequential(
         nn.Linear(inp, hidden[0]),
@@ -114,11 +133,26 @@ class RobotNetwork(nn.Module):
             nn.Linear(inp, config.mlp_hidden), nn.ReLU(), nn.Linear(config.mlp_hidden, d), nn.ReLU()
         )
         self.lstm = nn.LSTMCell(d, d)
+        self.norm = nn.LayerNorm(d)
+        self._blocks = [self.map_cnn.out_dim, obs_space["vector"].shape[0]]
+        if self.mate_cnn is not None:
+            self._blocks += [self.mate_cnn.out_dim, 1]
         self.predictor = NeedPredictor(d, config.predictor_hidden)
         self.alignment = NeedsAlignment(config.predictor_hidden) if team else None
         self.actor = _mlp(d + 6, config.decision_hidden, 2)
         self.critic = _mlp(d + 6, config.decision_hidden, 1)
         self.log_std = nn.Parameter(torch.full((2,), config.init_log_std))
+        for part in (self.map_cnn, self.mate_cnn, self.mlp, self.lstm, self.predictor):
+            if part is not None:
+                _init_weights(part)
+        # Each input block of the MLP (map features, vector, teammate's map, link) gets its
+        # own orthogonal columns: with one matrix the 11 vector features, where the target's
+        # offset is, would weigh ~1/50 of the 576 map features.
+        first = self.mlp[0].weight.data
+        for block in torch.split(first, self._blocks, dim=1):
+            nn.init.orthogonal_(block, math.sqrt(2))
+        _init_weights(self.actor)
+        _init_weights(self.critic)
         nn.init.orthogonal_(self.actor[-1].weight, 0.01)
         nn.init.zeros_(self.actor[-1].bias)
         nn.init.orthogonal_(self.critic[-1].weight, 1.0)
@@ -143,6 +177,15 @@ class RobotNetwork(nn.Module):
         """One LSTM step; ``starts [B]`` (1 at an episode's first step) zero the state first."""
         keep = (1.0 - starts).unsqueeze(-1)
         return self.lstm(x, (state[0] * keep, state[1] * keep))
+
+    def features(self, h: torch.Tensor) -> torch.Tensor:
+        """The encoded features that the heads see: the LSTM output, layer-normalised.
+
+        The LSTM's output varies by a few hundredths across observations (its gates halve
+        the signal twice); unnormalised, the actor's output barely depended on the state and
+        its gradient was almost all in a constant direction.
+        """
+        return self.norm(h)
 
     # --- needs -------------------------------------------------------------------------
     def predict_needs(self, features: torch.Tensor) -> torch.Tensor:

@@ -100,6 +100,7 @@ class NumpyPolicy:
         self.b_lstm = _np(lstm.bias_ih) + _np(lstm.bias_hh)
         d = net.config.feature_dim
         self.gate_scale = np.repeat(np.array([0.5, 0.5, 1.0, 0.5], np.float32), d)  # i, f, g, o
+        self.norm = (_np(net.norm.weight), _np(net.norm.bias), float(net.norm.eps))
         self.heads = [[_linear(h[0]), _linear(h[2])] for h in net.predictor.heads]
         self.align = None
         if net.alignment is not None:
@@ -132,9 +133,12 @@ class NumpyPolicy:
         i, f, g, o = np.split(np.tanh(gates * self.gate_scale), 4)
         c = (0.5 + 0.5 * f) * c + (0.5 + 0.5 * i) * g
         h = (0.5 + 0.5 * o) * np.tanh(c)
+        scale, shift, eps = self.norm
+        centred = h - h.mean()
+        feats = centred * (scale / np.sqrt(centred @ centred / len(h) + eps)) + shift
         outs: list[np.ndarray] = []
         for (w1, b1), (w2, b2) in self.heads:
-            z = np.concatenate([h, *outs])
+            z = np.concatenate([feats, *outs])
             outs.append(np.maximum(z @ w1 + b1, 0.0) @ w2 + b2)
         prediction = _softmax(np.concatenate(outs))
         aligned = prediction
@@ -150,7 +154,7 @@ class NumpyPolicy:
             others_in = aligned
         else:
             others_in = self.fixed if cfg.needs_mode == "fixed_others" else zeros
-        z = np.concatenate([h, own_in, others_in])
+        z = np.concatenate([feats, own_in, others_in])
         (w1, b1), (w2, b2), (w3, b3) = self.actor
         action = np.tanh(np.tanh(np.tanh(z @ w1 + b1) @ w2 + b2) @ w3 + b3)
         return action, (h, c), prediction

@@ -75,8 +75,8 @@ class NeedsAgents:
         for a in agents:
             net = self.networks[a]
             h, c = net.recur(net.embed(obs[a]), states[a], starts)
-            features[a], new_states[a] = h, (h, c)
-            predictions[a] = net.predict_needs(h)
+            features[a], new_states[a] = net.features(h), (h, c)
+            predictions[a] = net.predict_needs(features[a])
         out = {}
         for a in agents:
             net, link = self.networks[a], link_of(obs[a])

@@ -16,7 +16,7 @@ from needsrl.agents.runtime import NeedsAgents, to_torch
 from needsrl.configs import load_yaml
 from needsrl.env.vector import VectorTrackingEnv
 from needsrl.policies import POLICIES, make_policy, reset_policy
-from needsrl.training.checkpoint import load_checkpoint
+from needsrl.training.checkpoint import load_checkpoint, load_network
 from needsrl.training.config import TrainConfig
 from needsrl.world.config import TEAM, EnvConfig
 
@@ -75,11 +75,13 @@ def load_run(run: str | Path, target: str) -> tuple[TrainConfig, dict, str | Non
     return cfg, ckpt, cfg.target if cfg.target not in ("learn", "frozen") else None
 
 
-def load_agents(cfg: TrainConfig, ckpt: dict, spaces: dict) -> NeedsAgents:
+def load_agents(
+    cfg: TrainConfig, ckpt: dict, spaces: dict, source: str | Path = "checkpoint"
+) -> NeedsAgents:
     """Networks of the robots in ``spaces`` with the checkpoint's weights."""
     agents = NeedsAgents(spaces, cfg.agent, list(spaces))
     for a, net in agents.networks.items():
-        net.load_state_dict(ckpt["networks"][a])
+        load_network(net, ckpt["networks"][a], f"{source} ({a})")
     return agents
 
 
@@ -96,7 +98,8 @@ def evaluate_run(
     ``sampled`` draws actions from the policies; otherwise the Gaussian means are used."""
     cfg, ckpt, scripted = load_run(run, target)
     env = VectorTrackingEnv(cfg.env, min(num_envs, episodes), target_policy=scripted)
-    agents = load_agents(cfg, ckpt, {a: env.observation_space(a) for a in env.possible_agents})
+    spaces = {a: env.observation_space(a) for a in env.possible_agents}
+    agents = load_agents(cfg, ckpt, spaces, source=run)
     torch.manual_seed(seed)
     holder: dict[str, Any] = {}
 

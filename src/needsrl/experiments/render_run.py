@@ -25,7 +25,7 @@ def render_run(
     cfg, ckpt, scripted = load_run(run, target)
     env = TrackingEnv(cfg.env, render_mode="rgb_array")  # every robot an agent; we drive all
     learned = list(TEAM) if scripted else list(ROBOTS)
-    agents = load_agents(cfg, ckpt, {a: env.observation_space(a) for a in learned})
+    agents = load_agents(cfg, ckpt, {a: env.observation_space(a) for a in learned}, source=run)
     target_policy = make_policy(scripted) if scripted else None
     if target_policy is not None:
         reset_policy(target_policy, np.random.default_rng(seed))

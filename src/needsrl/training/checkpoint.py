@@ -8,8 +8,8 @@ from typing import Any
 
 import torch
 
-FORMAT = 1
-"""Version of the checkpoint layout; bumped when it changes."""
+FORMAT = 2
+"""Version of the checkpoint layout; bumped when it changes (2: networks gained a LayerNorm)."""
 
 
 def save_checkpoint(path: str | Path, payload: dict[str, Any]) -> None:
@@ -41,3 +41,14 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
         found = data.get("format") if isinstance(data, dict) else type(data).__name__
         raise ValueError(f"{path}: checkpoint format {found!r}; this needsrl reads format {FORMAT}")
     return data
+
+
+def load_network(net: torch.nn.Module, state: dict[str, Any], source: str | Path) -> None:
+    """``net.load_state_dict(state)``; a mismatch raises ``ValueError`` naming ``source``."""
+    try:
+        net.load_state_dict(state)
+    except RuntimeError as err:
+        first = str(err).strip().splitlines()
+        raise ValueError(
+            f"{source}: its network does not fit this config's ({first[-1].strip()})"
+        ) from err

@@ -78,7 +78,7 @@ def forward_sequences(
     for t in range(length):
         state = net.recur(x[t], state, seq.starts[t])
         features.append(state[0])
-    feats = torch.stack(features).reshape(length * b, -1)
+    feats = net.features(torch.stack(features).reshape(length * b, -1))
     link = flat["comm"][:, :1] if "comm" in flat else torch.zeros(length * b, 1)
     aligned = net.align(net.predict_needs(feats), seq.mate_predictions.reshape(-1, 3), link)
     dist, value = net.decide(feats, net.needs_inputs(flat["own_needs"][:, 3:6], aligned))

@@ -22,7 +22,7 @@ import needsrl
 from needsrl.agents.runtime import NeedsAgents, to_torch
 from needsrl.configs import save_yaml, to_dict
 from needsrl.env.vector import VectorTrackingEnv
-from needsrl.training.checkpoint import load_checkpoint, save_checkpoint
+from needsrl.training.checkpoint import load_checkpoint, load_network, save_checkpoint
 from needsrl.training.config import TrainConfig
 from needsrl.training.logger import RunLogger
 from needsrl.training.ppo import ppo_update
@@ -67,7 +67,9 @@ class Trainer:
         self.trained = [a for a in agents if not (a == TARGET and cfg.target == "frozen")]
         if cfg.target == "frozen":
             frozen = load_checkpoint(cfg.target_checkpoint)
-            self.agents.networks[TARGET].load_state_dict(frozen["networks"][TARGET])
+            load_network(
+                self.agents.networks[TARGET], frozen["networks"][TARGET], cfg.target_checkpoint
+            )
         self.optimizers = {
             a: torch.optim.Adam(
                 self.agents.networks[a].parameter_groups(cfg.actor_lr, cfg.critic_lr),

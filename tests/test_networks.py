@@ -1,0 +1,50 @@
+"""The encoder's features respond to the observation from the first update on."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from needsrl import EnvConfig, make_vector_env
+from needsrl.agents.config import AgentConfig
+from needsrl.agents.runtime import NeedsAgents, to_torch
+from needsrl.training.checkpoint import load_network
+
+
+@pytest.fixture(scope="module")
+def rollout():
+    """Features and observations of every robot over 40 random-action steps in 16 worlds."""
+    torch.manual_seed(0)
+    env = make_vector_env(EnvConfig(), 16)
+    spaces = {a: env.observation_space(a) for a in env.possible_agents}
+    agents = NeedsAgents(spaces, AgentConfig(), env.possible_agents)
+    obs, _ = env.reset(seed=0)
+    states, starts = agents.initial_states(16), torch.ones(16)
+    rng = np.random.default_rng(0)
+    feats = {a: [] for a in env.possible_agents}
+    with torch.inference_mode():
+        for _ in range(40):
+            dec = agents.act({a: to_torch(o) for a, o in obs.items()}, states, starts)
+            for a, d in dec.items():
+                feats[a].append(agents.networks[a].features(d.state[0]))
+            states, starts = {a: d.state for a, d in dec.items()}, torch.zeros(16)
+            obs, *_ = env.step({a: rng.uniform(-1, 1, (16, 2)) for a in env.possible_agents})
+    env.close()
+    return agents, {a: torch.cat(f) for a, f in feats.items()}
+
+
+def test_features_vary_across_observations_at_initialisation(rollout):
+    # With PyTorch's default initialisation and no normalisation they varied by 0.006 (std
+    # across observations; 0.25 now) and the actor's output was the same in every state.
+    _, feats = rollout
+    for a, f in feats.items():
+        assert f.std(0).mean() > 0.1, a
+
+
+def test_a_network_that_does_not_fit_is_refused_with_the_source_named(rollout):
+    agents, _ = rollout
+    net = agents.networks["uav_0"]
+    state = {k: v for k, v in net.state_dict().items() if not k.startswith("norm.")}
+    with pytest.raises(ValueError, match=r"runs/old \(uav_0\): its network does not fit"):
+        load_network(net, state, "runs/old (uav_0)")

@@ -233,8 +233,20 @@ def test_vector_features_carry_target_orientation_and_destination():
     assert ugv[6] == 0.0 and not ugv[7:].any()  # 9 m away: out of its 2 m view, all zeros
     target = obs["target_0"]["vector"][0]
     rel = env.core.destination[0] - np.array([4.0, 3.0])
-    c, s = np.cos(heading), np.sin(heading)
-    local = np.array([c * rel[0] + s * rel[1], -s * rel[0] + c * rel[1]]) / env.config.goal_scale
-    assert np.allclose(target[7:9], local, atol=1e-6)
+    # In world axes (the action's frame), not the heading frame the camera turns with.
+    assert np.allclose(target[7:9], rel / env.config.goal_scale, atol=1e-6)
     assert np.isclose(target[9], np.hypot(*rel) / env.config.goal_scale, atol=1e-6)
+    env.close()
+
+
+def test_ugv_sees_the_target_offset_in_world_axes_whatever_its_heading():
+    from conftest import place
+
+    env = make_env(EnvConfig(layout=()))
+    env.reset(seed=0)
+    # UGV at (0, 0) facing +y (its camera turned by its last motion), target 1 m ahead of it.
+    place(env, [[5.0, 5.0], [0.0, 0.0], [0.0, 1.0]], headings=[0.0, np.pi / 2, 0.0])
+    ugv = env.core.observe().obs["ugv_0"]["vector"][0]
+    assert ugv[6] == 1.0
+    assert np.allclose(ugv[9:11], [0.0, 1.0 / env.config.ugv.obs_range], atol=1e-6)
     env.close()

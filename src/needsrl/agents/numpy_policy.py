@@ -100,12 +100,27 @@ class NumpyPolicy:
         self.b_lstm = _np(lstm.bias_ih) + _np(lstm.bias_hh)
         d = net.config.feature_dim
         self.gate_scale = np.repeat(np.array([0.5, 0.5, 1.0, 0.5], np.float32), d)  # i, f, g, o
-        self.norm = (_np(net.norm.weight), _np(net.norm.bias), float(net.norm.eps))
-        self.heads = [[_linear(h[0]), _linear(h[2])] for h in net.predictor.heads]
+        # Everything after the LSTM reads the layer-normalised features through one matrix:
+        # the h-columns of the three predictors' first layers and of the actor's, with the
+        # LayerNorm's scale and shift folded in (LN(h) @ W = ((h - m) / s) @ (g W) + b W).
+        heads = [(_linear(h[0]), _linear(h[2])) for h in net.predictor.heads]
+        actor = [_linear(net.actor[i]) for i in (0, 2, 4)]
+        d, hidden = net.config.feature_dim, net.config.predictor_hidden
+        feat_w = np.concatenate([w[:d] for (w, _), _ in heads] + [actor[0][0][:d]], axis=1)
+        feat_b = np.concatenate([b for (_, b), _ in heads] + [actor[0][1]])
+        gain, shift = _np(net.norm.weight), _np(net.norm.bias)
+        self.feat_w = (gain[:, None] * feat_w).astype(np.float32)
+        self.feat_b = (feat_b + shift @ feat_w).astype(np.float32)
+        self.norm_eps = float(net.norm.eps)
+        self.split = [hidden, 2 * hidden, 3 * hidden]
+        # Rows of each predictor's first layer that read the previous predictors' outputs.
+        self.chain = [w[d:] for (w, _), _ in heads]
+        self.head_out = [second for _, second in heads]
         self.align = None
         if net.alignment is not None:
             self.align = [_linear(net.alignment.net[0]), _linear(net.alignment.net[2])]
-        self.actor = [_linear(net.actor[i]) for i in (0, 2, 4)]
+        self.actor_needs = actor[0][0][d:].copy()  # rows of the own / others need inputs
+        self.actor = actor[1:]
         self.fixed = _np(net.fixed_shares)
         self.dim = net.config.feature_dim
 
@@ -133,14 +148,16 @@ class NumpyPolicy:
         i, f, g, o = np.split(np.tanh(gates * self.gate_scale), 4)
         c = (0.5 + 0.5 * f) * c + (0.5 + 0.5 * i) * g
         h = (0.5 + 0.5 * o) * np.tanh(c)
-        scale, shift, eps = self.norm
         centred = h - h.mean()
-        feats = centred * (scale / np.sqrt(centred @ centred / len(h) + eps)) + shift
-        outs: list[np.ndarray] = []
-        for (w1, b1), (w2, b2) in self.heads:
-            z = np.concatenate([feats, *outs])
-            outs.append(np.maximum(z @ w1 + b1, 0.0) @ w2 + b2)
-        prediction = _softmax(np.concatenate(outs))
+        inv_std = 1.0 / np.sqrt(centred @ centred / len(h) + self.norm_eps)
+        base = (centred @ self.feat_w) * inv_std + self.feat_b
+        pre = np.split(base, self.split)  # three predictors' first layers, then the actor's
+        outs = np.empty(3, np.float32)
+        for k in range(3):
+            z = pre[k] if k == 0 else pre[k] + outs[:k] @ self.chain[k]
+            w2, b2 = self.head_out[k]
+            outs[k] = (np.maximum(z, 0.0) @ w2 + b2)[0]
+        prediction = _softmax(outs)
         aligned = prediction
         if self.align is not None:
             mate = np.zeros(3, np.float32) if mate_prediction is None else mate_prediction
@@ -154,7 +171,7 @@ class NumpyPolicy:
             others_in = aligned
         else:
             others_in = self.fixed if cfg.needs_mode == "fixed_others" else zeros
-        z = np.concatenate([feats, own_in, others_in])
-        (w1, b1), (w2, b2), (w3, b3) = self.actor
-        action = np.tanh(np.tanh(np.tanh(z @ w1 + b1) @ w2 + b2) @ w3 + b3)
+        z = np.tanh(pre[3] + np.concatenate([own_in, others_in]) @ self.actor_needs)
+        (w2, b2), (w3, b3) = self.actor
+        action = np.tanh(np.tanh(z @ w2 + b2) @ w3 + b3)
         return action, (h, c), prediction

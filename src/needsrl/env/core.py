@@ -241,33 +241,21 @@ class TrackingCore:
         obs: dict[str, dict[str, np.ndarray]] = {}
         for a in self.agents:
             i = ROBOTS.index(a)
+            # Offsets are in world axes, the frame of the velocity action (the ground robots'
+            # cameras turn with their motion; a goal in that turning frame would make "go
+            # there" a rotation that the policy must learn from the heading).
             if a == TARGET:
                 rel = self.destination - p[:, iT]
-                c, s = cos_h[:, iT], sin_h[:, iT]
                 extra = np.stack(
-                    [
-                        target_sees_ugv,
-                        c * rel[:, 0] + s * rel[:, 1],
-                        -s * rel[:, 0] + c * rel[:, 1],
-                        np.hypot(rel[:, 0], rel[:, 1]),
-                    ],
-                    1,
+                    [target_sees_ugv, rel[:, 0], rel[:, 1], np.hypot(rel[:, 0], rel[:, 1])], 1
                 )
                 extra[:, 1:] /= cfg.goal_scale
             else:
                 sees = in_view[:, i].astype(np.float64)
-                # Where the target is, in this robot's frame: the map's target cell as numbers.
+                # Where the target is (the map's target cell as numbers), zeros out of view.
                 rel = (p[:, iT] - p[:, i]) * (sees / cfg.robot(a).obs_range)[:, None]
-                c, s = cos_h[:, i], sin_h[:, i]
                 extra = np.stack(
-                    [
-                        sees,
-                        cos_h[:, iT] * sees,
-                        sin_h[:, iT] * sees,
-                        c * rel[:, 0] + s * rel[:, 1],
-                        -s * rel[:, 0] + c * rel[:, 1],
-                    ],
-                    1,
+                    [sees, cos_h[:, iT] * sees, sin_h[:, iT] * sees, rel[:, 0], rel[:, 1]], 1
                 )
             o = {
                 "map": maps[a],

@@ -13,17 +13,17 @@ from needsrl.world.config import TARGET, EnvConfig
 TEAM_VECTOR = (
     "x", "y", "last_vx", "last_vy", "heading_cos", "heading_sin",
     "target_in_view", "target_heading_cos", "target_heading_sin",
-    "target_forward", "target_left",
+    "target_dx", "target_dy",
 )  # fmt: skip
 """Features of a team robot's ``"vector"``: own position / (arena/2), last action, heading,
 and, while the target is in this robot's view (zeros otherwise), its orientation and its
-offset in this robot's frame divided by obs_range (the map's target cell, as coordinates)."""
+offset in world axes (the action's frame) divided by obs_range."""
 TARGET_VECTOR = (
     "x", "y", "last_vx", "last_vy", "heading_cos", "heading_sin",
-    "pursuer_in_view", "destination_forward", "destination_left", "destination_distance",
+    "pursuer_in_view", "destination_dx", "destination_dy", "destination_distance",
 )  # fmt: skip
 """Features of the target's ``"vector"``: as the team's, then whether it sees the UGV and
-where its destination lies in its own frame, divided by ``goal_scale``."""
+its destination's offset in world axes (the action's frame) and distance, / ``goal_scale``."""
 OWN_NEEDS = ("N_E", "N_R", "N_G", "share_E", "share_R", "share_G")
 """``"own_needs"``: the robot's raw ERG needs (Eqs. 1-5) and its need shares."""
 COMM = ("link", "mate_N_E", "mate_N_R", "mate_N_G", "mate_share_E", "mate_share_R", "mate_share_G")

@@ -215,6 +215,8 @@ def test_needs_inputs_follow_the_mode():
         ({"agent.needs_mode": "fixed_own"}, "agent.fixed_shares"),
         ({"agent.fixed_shares": [0.5, 0.5, 0.5]}, "agent.fixed_shares"),
         ({"minibatches": 1000}, "minibatches"),
+        ({"sparring_fraction": 1.0}, "sparring_fraction"),
+        ({"sparring_policy": "teleport"}, "sparring_policy"),
     ],
 )
 def test_bad_train_config_names_the_field(overrides, field):
@@ -325,6 +327,7 @@ def test_recurrent_path_solves_a_memory_task(tmp_path):
         critic_lr=1e-3,
         torch_threads=1,
         seed=1,
+        sparring_fraction=0.0,  # no tracking world to spar in
     )
     trainer = Trainer(cfg, tmp_path, env=CueEnv(16))
     history = trainer.run(progress=False)
@@ -332,3 +335,17 @@ def test_recurrent_path_solves_a_memory_task(tmp_path):
     late = np.mean([h["charts/success_rate"] for h in history[-5:]])
     print("memory task success over the last 5 updates:", late)
     assert late >= 0.9
+
+
+def test_sparring_worlds_train_the_team_but_not_the_target(tmp_path):
+    assert TrainConfig().sparring_worlds == 16  # half of 32
+    assert TrainConfig(target="evasive").sparring_worlds == 0
+    assert TrainConfig(num_envs=1).sparring_worlds == 0  # the target keeps a world
+    trainer = Trainer(small(num_envs=4), tmp_path)
+    stats = trainer.collect()
+    assert list(trainer.sparring) == [2, 3]
+    assert trainer.buffers["uav_0"].rewards.shape[1] == 4
+    assert trainer.buffers["target_0"].rewards.shape[1] == 2  # its own worlds only
+    assert 0.0 <= stats["charts/success_rate_sparring"] <= 1.0
+    trainer.learn()  # the target's PPO runs on its two worlds
+    trainer.close()

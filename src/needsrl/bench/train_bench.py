@@ -148,7 +148,8 @@ def run_learn_bench(
         [
             f"Machine: {machine()}; torch {torch.__version__}",
             "",
-            f"Training: default config (needs_mode all, learning target), {trainer.update} updates, "
+            f"Training: default config (needs_mode all, learning target, {cfg.sparring_worlds} of "
+            f"{cfg.num_envs} worlds sparring against {cfg.sparring_policy}), {trainer.update} updates, "
             f"{trainer.env_steps:,} env-steps in {wall / 60:.1f} min wall time.",
             f"Evaluation: {episodes} episodes of {cfg.env.max_steps} steps against the scripted "
             "evasive target, evaluation seeds (distinct from training).",
@@ -163,17 +164,23 @@ def run_learn_bench(
 
 
 def plot_curve(rows: list[dict], path: Path) -> Path:
-    """Training success rate and team return per update (against the learning target)."""
+    """Training success rate (per target kind) and episode returns per update."""
     from matplotlib.figure import Figure
 
-    steps = np.array([r["global_step"] for r in rows])
+    steps = np.array([r["global_step"] for r in rows]) / 1e6
     fig = Figure(figsize=(9, 3.5))
     ax1, ax2 = fig.subplots(1, 2)
-    ax1.plot(steps, [r.get("charts/success_rate", np.nan) for r in rows])
-    ax1.set(xlabel="env-steps", ylabel="success rate (training episodes)", ylim=(0, 1.05))
+    ax1.plot(steps, [r.get("charts/success_rate", np.nan) for r in rows], label="learning target")
+    if any("charts/success_rate_sparring" in r for r in rows):
+        sparring = [r.get("charts/success_rate_sparring", np.nan) for r in rows]
+        ax1.plot(steps, sparring, label="sparring (scripted) target")
+    ax1.set(
+        xlabel="env-steps (millions)", ylabel="success rate (training episodes)", ylim=(0, 1.05)
+    )
+    ax1.legend()
     ax2.plot(steps, [r.get("charts/team_return", np.nan) for r in rows], label="team")
     ax2.plot(steps, [r.get("charts/return_target_0", np.nan) for r in rows], label="target")
-    ax2.set(xlabel="env-steps", ylabel="episode return")
+    ax2.set(xlabel="env-steps (millions)", ylabel="episode return")
     ax2.legend()
     for ax in (ax1, ax2):
         ax.grid(alpha=0.3)

@@ -22,6 +22,10 @@ class TrainConfig:
     """The target: learn (its own PPO, Eq. 7, the paper's setting), frozen (a checkpoint's), or a scripted policy name."""
     target_checkpoint: str | None = None
     """Run folder or checkpoint file whose target network plays when target is frozen."""
+    sparring_fraction: float = 0.5
+    """With target learn: the fraction of worlds where the scripted sparring_policy drives the target instead (at least one world is left to the learning target); the team trains in all worlds, the target only in its own. Blind to the UAV overhead, the learning target stays passive for long, and a team that only meets it never learns to pursue (BENCHMARKS.md); 0 is pure self-play."""
+    sparring_policy: str = "evasive"
+    """The scripted target of the sparring worlds (a policy name)."""
     seed: int = 0
     """Seed of networks, action sampling and the training worlds (world i gets seed + i)."""
     num_envs: int = 32
@@ -78,6 +82,18 @@ class TrainConfig:
             "null (the run's target option picks the target's policy)",
             self.env.target_policy,
         )
+        check(
+            self.sparring_policy in POLICIES,
+            "sparring_policy",
+            f"one of {sorted(POLICIES)}",
+            self.sparring_policy,
+        )
+        check(
+            0 <= self.sparring_fraction < 1,
+            "sparring_fraction",
+            "0 <= fraction < 1 (the learning target needs worlds of its own)",
+            self.sparring_fraction,
+        )
         for f in (
             "num_envs",
             "rollout_steps",
@@ -126,6 +142,13 @@ class TrainConfig:
             "null or a number > 0",
             self.max_minutes,
         )
+
+    @property
+    def sparring_worlds(self) -> int:
+        """Worlds with the scripted sparring target: 0 unless the target learns."""
+        if self.target != "learn":
+            return 0
+        return min(round(self.sparring_fraction * self.num_envs), self.num_envs - 1)
 
     @property
     def env_steps_per_update(self) -> int:

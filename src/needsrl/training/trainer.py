@@ -22,6 +22,7 @@ import needsrl
 from needsrl.agents.runtime import NeedsAgents, to_torch
 from needsrl.configs import save_yaml, to_dict
 from needsrl.env.vector import VectorTrackingEnv
+from needsrl.policies import make_policy, reset_policy
 from needsrl.training.checkpoint import load_checkpoint, load_network, save_checkpoint
 from needsrl.training.config import TrainConfig
 from needsrl.training.logger import RunLogger
@@ -78,6 +79,19 @@ class Trainer:
             )
             for a in self.trained
         }
+        # Sparring worlds: a scripted target plays there; the target's PPO never sees them.
+        n = cfg.num_envs
+        if cfg.sparring_worlds and not hasattr(self.env, "world_state"):
+            raise ValueError(
+                "sparring_fraction: a scripted sparring target needs the tracking world's "
+                "state; set it to 0 for this env"
+            )
+        self.sparring = np.arange(n - cfg.sparring_worlds, n)
+        self.sparring_policies = [make_policy(cfg.sparring_policy) for _ in self.sparring]
+        own = np.arange(n - cfg.sparring_worlds)
+        self.columns = {
+            a: own if a == TARGET and len(self.sparring) else slice(None) for a in agents
+        }
         self.generator = torch.Generator().manual_seed(cfg.seed)
         self.update, self.env_steps, self.elapsed = 0, 0, 0.0
         self._stop = False
@@ -89,12 +103,13 @@ class Trainer:
             self.obs, self.infos = self.env.reset(seed=cfg.seed)
         self.logger = RunLogger(self.out)
         self.logger.truncate(self.update)
-        n = cfg.num_envs
         self.states = self.agents.initial_states(n)
         self.starts = torch.ones(n)
         dim = cfg.agent.feature_dim
         self.buffers = {
-            a: RobotRollout.allocate(spaces[a], cfg.rollout_steps, n, cfg.seq_len, dim)
+            a: RobotRollout.allocate(
+                spaces[a], cfg.rollout_steps, len(np.arange(n)[self.columns[a]]), cfg.seq_len, dim
+            )
             for a in self.trained
         }
 
@@ -150,7 +165,9 @@ class Trainer:
         cfg, n = self.cfg, self.cfg.num_envs
         returns = {a: np.zeros(n) for a in self.agents.agents}
         done_returns: dict[str, list[float]] = {a: [] for a in self.agents.agents}
-        success, tracked = [], []
+        success, tracked, sparring_success = [], [], []
+        learned = np.ones(n, bool)
+        learned[self.sparring] = False
         t_env = t_inf = 0.0
         for t in range(cfg.rollout_steps):
             t0 = time.perf_counter()
@@ -158,11 +175,14 @@ class Trainer:
             if t % cfg.seq_len == 0:
                 for a in self.trained:
                     h, c = self.states[a]
-                    self.buffers[a].init_states[0][t // cfg.seq_len] = h
-                    self.buffers[a].init_states[1][t // cfg.seq_len] = c
+                    cols = self.columns[a]
+                    self.buffers[a].init_states[0][t // cfg.seq_len] = h[cols]
+                    self.buffers[a].init_states[1][t // cfg.seq_len] = c[cols]
             with torch.inference_mode():
                 dec = self.agents.act(obs, self.states, self.starts)
             actions = {a: d.action.numpy() for a, d in dec.items()}
+            if len(self.sparring):
+                actions[TARGET] = self._sparring_actions(actions[TARGET], t)
             t1 = time.perf_counter()
             next_obs, rewards, _, truncations, infos = self.env.step(actions)
             t2 = time.perf_counter()
@@ -179,19 +199,26 @@ class Trainer:
                 mask = torch.as_tensor(done, dtype=torch.float32)
                 for a in self.agents.agents:
                     rew[a] = rew[a] + cfg.gamma * fin[a].value * mask
-                    done_returns[a] += returns[a][done].tolist()
+                    counted = done & learned if a == TARGET else done
+                    done_returns[a] += returns[a][counted].tolist()
                     returns[a][done] = 0.0
                 final_info = infos["final_info"][self.agents.agents[0]]
-                success += final_info["success"][done].tolist()
-                tracked += final_info["tracked_fraction"][done].tolist()
+                success += final_info["success"][done & learned].tolist()
+                sparring_success += final_info["success"][done & ~learned].tolist()
+                tracked += final_info["tracked_fraction"][done & learned].tolist()
             for a in self.trained:
-                buf, d = self.buffers[a], dec[a]
+                buf, d, cols = self.buffers[a], dec[a], self.columns[a]
                 for k, v in obs[a].items():
-                    buf.obs[k][t] = v
-                buf.actions[t], buf.log_probs[t], buf.values[t] = d.action, d.log_prob, d.value
-                buf.rewards[t], buf.starts[t] = rew[a], self.starts
-                buf.mate_predictions[t] = d.mate_prediction
-                buf.labels[t] = torch.from_numpy(self.infos[a]["train_label_other_shares"]).float()
+                    buf.obs[k][t] = v[cols]
+                buf.actions[t], buf.log_probs[t] = d.action[cols], d.log_prob[cols]
+                buf.values[t], buf.rewards[t], buf.starts[t] = (
+                    d.value[cols],
+                    rew[a][cols],
+                    self.starts[cols],
+                )
+                buf.mate_predictions[t] = d.mate_prediction[cols]
+                label = self.infos[a]["train_label_other_shares"][cols]
+                buf.labels[t] = torch.from_numpy(label).float()
             self.obs, self.infos = next_obs, infos
             self.states = {a: d.state for a, d in dec.items()}
             self.starts = torch.as_tensor(done, dtype=torch.float32)
@@ -206,7 +233,19 @@ class Trainer:
                 stats[f"charts/return_{a}"] = float(np.mean(r))
             team = [a for a in TEAM if a in done_returns]
             stats["charts/team_return"] = float(sum(np.mean(done_returns[a]) for a in team))
+        if sparring_success:
+            stats["charts/success_rate_sparring"] = float(np.mean(sparring_success))
         return stats
+
+    def _sparring_actions(self, target_actions: np.ndarray, t: int) -> np.ndarray:
+        """The target's actions with the sparring worlds' rows from their scripted policy."""
+        out = target_actions.copy()
+        for b, policy in zip(self.sparring, self.sparring_policies, strict=True):
+            if self.starts[b]:  # a new episode: seeded by the run's seed, world and step
+                rng = np.random.default_rng([self.cfg.seed, int(b), self.env_steps + t])
+                reset_policy(policy, rng)
+            out[b] = policy(self.env.world_state(int(b)), TARGET)
+        return out
 
     def learn(self) -> dict[str, float]:
         """GAE and one PPO update per trained robot."""
@@ -217,12 +256,13 @@ class Trainer:
         metrics: dict[str, float] = {}
         for a in self.trained:
             buf = self.buffers[a]
+            cols = self.columns[a]
             buf.advantages, buf.returns = gae(
                 buf.rewards,
                 buf.values,
                 buf.starts,
-                last[a].value,
-                self.starts,
+                last[a].value[cols],
+                self.starts[cols],
                 cfg.gamma,
                 cfg.gae_lambda,
             )

@@ -56,3 +56,29 @@ def test_numpy_policy_matches_torch_over_an_episode(mode):
         starts = torch.zeros(1)
         obs, *_ = env.step({a: d.action.numpy() for a, d in dec.items()})
     env.close()
+
+
+def test_numpy_policy_matches_torch_when_the_team_is_unlinked():
+    torch.manual_seed(1)
+    env = make_vector_env(EnvConfig(), 1)
+    obs, _ = env.reset(seed=4)
+    env.close()
+    for a in ("uav_0", "ugv_0"):  # out of comm range the env zeroes the teammate's inputs
+        obs[a]["comm"][:] = 0.0
+        obs[a]["comm_map"][:] = 0
+    spaces = {a: env.observation_space(a) for a in env.possible_agents}
+    agents = NeedsAgents(spaces, AgentConfig(), env.possible_agents)
+    for net in agents.networks.values():
+        for p in net.parameters():
+            p.data += 0.1 * torch.randn_like(p)
+    with torch.inference_mode():
+        dec = agents.act(
+            {a: to_torch(o) for a, o in obs.items()},
+            agents.initial_states(1),
+            torch.ones(1),
+            deterministic=True,
+        )
+    for a in ("uav_0", "ugv_0"):
+        pol = NumpyPolicy(agents.networks[a], {k: s.shape for k, s in spaces[a].spaces.items()})
+        action, _, _ = pol({k: v[0] for k, v in obs[a].items()}, pol.initial_state(), None)
+        assert np.allclose(action, dec[a].action.numpy()[0], atol=1e-5), a

@@ -63,11 +63,19 @@ class _CNN:
         # Our feature p * C + c is torch's flattened feature c * P + p.
         p, c = np.meshgrid(np.arange(pixels), np.arange(channels), indexing="ij")
         self.torch_order = (c * pixels + p).reshape(-1)
-        self._zero = np.zeros(1, np.float32)
+        # Flat inputs of both layers with the trailing zero the padding taps read; reused
+        # across calls (one instance per control loop), which saves two allocations.
+        self.in1 = np.zeros(int(np.prod(shape)) + 1, np.float32)
+        p1 = self.c1.out_hw[0] * self.c1.out_hw[1]
+        self.in2 = np.zeros(p1 * conv1.out_channels + 1, np.float32)
+        self.out1 = self.in2[:-1].reshape(p1, conv1.out_channels)
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
-        h1 = self.c1(np.concatenate([x.reshape(-1), self._zero]))
-        return self.c2(np.concatenate([h1.reshape(-1), self._zero])).reshape(-1)
+        self.in1[:-1] = x.reshape(-1)
+        h1 = self.in1[self.c1.index] @ self.c1.weight
+        h1 += self.c1.bias
+        np.maximum(h1, 0.0, out=self.out1)
+        return self.c2(self.in2).reshape(-1)
 
 
 def _linear(layer) -> tuple[np.ndarray, np.ndarray]:
@@ -75,18 +83,24 @@ def _linear(layer) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _softmax(x: np.ndarray) -> np.ndarray:
-    e = np.exp(x - x.max())
-    return e / e.sum()
+    # The ufuncs' own reduce: ndarray.max / .sum add a Python layer, costly at this size.
+    e = np.exp(x - np.maximum.reduce(x))
+    return e / np.add.reduce(e)
 
 
 class NumpyPolicy:
-    """The mean-action policy of one robot's network, for one world at a time."""
+    """The mean-action policy of one robot's network, for one world at a time.
+
+    It keeps scratch buffers between calls: use one instance per control loop (thread).
+    """
 
     def __init__(self, net: RobotNetwork, obs_shapes: dict[str, tuple[int, ...]]) -> None:
         self.config, self.team = net.config, net.team
         self.cnn = _CNN(net.map_cnn, obs_shapes["map"])
         self.mate_cnn = _CNN(net.mate_cnn, obs_shapes["comm_map"]) if net.mate_cnn else None
         self.mlp = [_linear(net.mlp[0]), _linear(net.mlp[2])]
+        if self.mate_cnn is not None:
+            self.mate_zeros = np.zeros(len(self.mate_cnn.torch_order), np.float32)
         # Rows of the first MLP layer follow the inputs: map features, vector, mate, link.
         w0 = self.mlp[0][0]
         n_map, n_vec = len(self.cnn.torch_order), obs_shapes["vector"][0]
@@ -138,20 +152,24 @@ class NumpyPolicy:
         link = np.zeros(1, np.float32)
         if self.mate_cnn is not None:
             link = obs["comm"][:1]
-            parts += [self.mate_cnn(obs["comm_map"]) * link, link]
+            # Unlinked, the teammate's features are multiplied by 0: skip its CNN.
+            mate = self.mate_cnn(obs["comm_map"]) * link if link[0] else self.mate_zeros
+            parts += [mate, link]
         x = np.concatenate(parts)
         for w, b in self.mlp:
             x = np.maximum(x @ w + b, 0.0)
         h, c = state
         gates = np.concatenate([x, h]) @ self.w_lstm + self.b_lstm
         # One tanh for all four gates: sigmoid(z) = (1 + tanh(z / 2)) / 2.
-        i, f, g, o = np.split(np.tanh(gates * self.gate_scale), 4)
+        t, d = np.tanh(gates * self.gate_scale), self.dim  # slices: np.split is slow here
+        i, f, g, o = t[:d], t[d : 2 * d], t[2 * d : 3 * d], t[3 * d :]
         c = (0.5 + 0.5 * f) * c + (0.5 + 0.5 * i) * g
         h = (0.5 + 0.5 * o) * np.tanh(c)
-        centred = h - h.mean()
-        inv_std = 1.0 / np.sqrt(centred @ centred / len(h) + self.norm_eps)
+        centred = h - np.add.reduce(h) / d
+        inv_std = 1.0 / np.sqrt(centred @ centred / d + self.norm_eps)
         base = (centred @ self.feat_w) * inv_std + self.feat_b
-        pre = np.split(base, self.split)  # three predictors' first layers, then the actor's
+        a, b, c3 = self.split  # three predictors' first layers, then the actor's
+        pre = (base[:a], base[a:b], base[b:c3], base[c3:])
         outs = np.empty(3, np.float32)
         for k in range(3):
             z = pre[k] if k == 0 else pre[k] + outs[:k] @ self.chain[k]

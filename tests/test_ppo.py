@@ -338,7 +338,7 @@ def test_recurrent_path_solves_a_memory_task(tmp_path):
 
 
 def test_sparring_worlds_train_the_team_but_not_the_target(tmp_path):
-    assert TrainConfig().sparring_worlds == 16  # half of 32
+    assert TrainConfig().sparring_worlds == 8  # a quarter of 32
     assert TrainConfig(target="evasive").sparring_worlds == 0
     assert TrainConfig(num_envs=1).sparring_worlds == 0  # the target keeps a world
     trainer = Trainer(small(num_envs=4), tmp_path)

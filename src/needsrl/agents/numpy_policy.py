@@ -69,10 +69,12 @@ class _CNN:
         p1 = self.c1.out_hw[0] * self.c1.out_hw[1]
         self.in2 = np.zeros(p1 * conv1.out_channels + 1, np.float32)
         self.out1 = self.in2[:-1].reshape(p1, conv1.out_channels)
+        self.mm1 = np.empty_like(self.out1)
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         self.in1[:-1] = x.reshape(-1)
-        h1 = self.in1[self.c1.index] @ self.c1.weight
+        # np.take beats fancy indexing for the first layer's large gather on this machine.
+        h1 = np.matmul(np.take(self.in1, self.c1.index), self.c1.weight, out=self.mm1)
         h1 += self.c1.bias
         np.maximum(h1, 0.0, out=self.out1)
         return self.c2(self.in2).reshape(-1)

@@ -22,7 +22,7 @@ class TrainConfig:
     """The target: learn (its own PPO, Eq. 7, the paper's setting), frozen (a checkpoint's), or a scripted policy name."""
     target_checkpoint: str | None = None
     """Run folder or checkpoint file whose target network plays when target is frozen."""
-    sparring_fraction: float = 0.5
+    sparring_fraction: float = 0.25
     """With target learn: the fraction of worlds where the scripted sparring_policy drives the target instead (at least one world is left to the learning target); the team trains in all worlds, the target only in its own. Blind to the UAV overhead, the learning target stays passive for long, and a team that only meets it never learns to pursue (BENCHMARKS.md); 0 is pure self-play."""
     sparring_policy: str = "evasive"
     """The scripted target of the sparring worlds (a policy name)."""

@@ -76,3 +76,16 @@ def test_cli_overrides_parse_yaml_scalars():
     with pytest.raises(ValueError, match="key=value"):
         parse_cli_overrides(["max_steps"])
     assert to_dict(EnvConfig())["uav"]["obs_range"] == 10.0
+
+
+def test_exponent_floats_are_numbers_and_unsafe_tags_are_refused(tmp_path):
+    # PyYAML's YAML 1.1 reads "1e-4" as a string; our loader reads it as the number it is.
+    assert parse_cli_overrides(["critic_lr=1e-4", "x=-2E3"]) == {"critic_lr": 1e-4, "x": -2000.0}
+    from needsrl.training.config import TrainConfig
+
+    path = tmp_path / "train.yaml"
+    path.write_text("critic_lr: 1e-4\n")
+    assert load_yaml(TrainConfig, path).critic_lr == 1e-4
+    path.write_text("seed: !!python/object/apply:os.getcwd []\n")
+    with pytest.raises(ValueError, match="train.yaml: cannot read config"):
+        load_yaml(TrainConfig, path)

@@ -7,6 +7,7 @@ only build and rebuild them, so validation always runs on the final values.
 from __future__ import annotations
 
 import dataclasses
+import re
 import types
 import typing
 from pathlib import Path
@@ -15,6 +16,29 @@ from typing import Any, TypeVar
 import yaml
 
 C = TypeVar("C")
+
+
+class _SafeLoader(yaml.SafeLoader):
+    """``yaml.SafeLoader`` that also reads ``1e-4`` as a float.
+
+    PyYAML follows YAML 1.1, where a float needs a dot (``1.0e-4``), so ``critic_lr=1e-4``
+    arrived as the string "1e-4"; YAML 1.2 and every reader expect a number.
+    """
+
+
+_SafeLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(
+        r"^[-+]?(?:[0-9][0-9_]*\.[0-9_]*(?:[eE][-+]?[0-9]+)?|\.[0-9_]+(?:[eE][-+]?[0-9]+)?"
+        r"|[0-9][0-9_]*[eE][-+]?[0-9]+|\.inf|\.Inf|\.INF|\.nan|\.NaN|\.NAN)$"
+    ),
+    list("-+0123456789."),
+)
+
+
+def safe_load(text: str) -> Any:
+    """``yaml.safe_load`` with YAML 1.2 floats (a SafeLoader: no arbitrary objects)."""
+    return yaml.load(text, Loader=_SafeLoader)  # noqa: S506 - _SafeLoader is a SafeLoader
 
 
 def check(condition: bool, field: str, allowed: str, value: Any) -> None:
@@ -135,15 +159,15 @@ def parse_cli_overrides(items: list[str]) -> dict[str, Any]:
         if "=" not in item:
             raise ValueError(f"override {item!r}: expected key=value")
         key, raw = item.split("=", 1)
-        out[key.strip()] = yaml.safe_load(raw)
+        out[key.strip()] = safe_load(raw)
     return out
 
 
 def load_yaml(cls: type[C], path: str | Path) -> C:
-    """Load a config from YAML with ``yaml.safe_load``; errors name the file."""
+    """Load a config from YAML with a safe loader (:func:`safe_load`); errors name the file."""
     path = Path(path)
     try:
-        data = yaml.safe_load(path.read_text()) or {}
+        data = safe_load(path.read_text()) or {}
     except (OSError, yaml.YAMLError) as err:
         raise ValueError(f"{path}: cannot read config: {err}") from err
     if not isinstance(data, dict):

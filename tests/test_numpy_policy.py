@@ -82,3 +82,12 @@ def test_numpy_policy_matches_torch_when_the_team_is_unlinked():
         pol = NumpyPolicy(agents.networks[a], {k: s.shape for k, s in spaces[a].spaces.items()})
         action, _, _ = pol({k: v[0] for k, v in obs[a].items()}, pol.initial_state(), None)
         assert np.allclose(action, dec[a].action.numpy()[0], atol=1e-5), a
+
+
+def test_latency_bench_times_every_network_on_both_paths():
+    from needsrl.bench.train_bench import latency
+    from needsrl.training.config import TrainConfig
+
+    out = latency(TrainConfig(), repeats=5)
+    assert len(out) == 7  # 3 robots x (torch, NumPy) + all three with the exchange
+    assert all(ms > 0 for ms in out.values())

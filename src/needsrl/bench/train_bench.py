@@ -83,6 +83,7 @@ def run_train_bench(updates: int = 8) -> str:
         shutil.rmtree(out, ignore_errors=True)
     env_s = sum(h["perf/env_seconds"] for h in history)
     inf_s = sum(h["perf/inference_seconds"] for h in history)
+    spar_s = sum(h["perf/sparring_seconds"] for h in history)
     upd_s = sum(h["perf/update_seconds"] for h in history)
     total = sum(cfg.env_steps_per_update / h["charts/SPS"] for h in history)
     steps = cfg.env_steps_per_update * len(history)
@@ -93,7 +94,8 @@ def run_train_bench(updates: int = 8) -> str:
         "",
         f"Default config: {cfg.num_envs} worlds x {cfg.rollout_steps} steps per update, "
         f"{cfg.epochs} epochs x {cfg.minibatches} minibatches of {cfg.seq_len}-step sequences, "
-        f"3 learning robots; {len(history)} updates after a warm-up.",
+        f"3 learning robots, {cfg.sparring_worlds} of the worlds sparring against "
+        f"{cfg.sparring_policy}; {len(history)} updates after a warm-up.",
         "",
         "| | value |",
         "|---|---:|",
@@ -103,6 +105,7 @@ def run_train_bench(updates: int = 8) -> str:
         f"| **agent-steps/s** (robots x env-steps / s) | **{robots * steps / total:,.0f}** |",
         f"| time in the environment | {env_s / total:.0%} |",
         f"| time in inference (3 networks, batched) | {inf_s / total:.0%} |",
+        f"| time in the sparring worlds' scripted target ({cfg.sparring_worlds} worlds) | {spar_s / total:.0%} |",
         f"| time in PPO updates (3 robots) | {upd_s / total:.0%} |",
         "",
         "Batch-1 decision latency (ms per call, 1 thread):",

@@ -168,7 +168,7 @@ class Trainer:
         success, tracked, sparring_success = [], [], []
         learned = np.ones(n, bool)
         learned[self.sparring] = False
-        t_env = t_inf = 0.0
+        t_env = t_inf = t_spar = 0.0
         for t in range(cfg.rollout_steps):
             t0 = time.perf_counter()
             obs = {a: to_torch(self.obs[a]) for a in self.agents.agents}
@@ -181,6 +181,7 @@ class Trainer:
             with torch.inference_mode():
                 dec = self.agents.act(obs, self.states, self.starts)
             actions = {a: d.action.numpy() for a, d in dec.items()}
+            t_s = time.perf_counter()
             if len(self.sparring):
                 actions[TARGET] = self._sparring_actions(actions[TARGET], t)
             t1 = time.perf_counter()
@@ -222,9 +223,14 @@ class Trainer:
             self.obs, self.infos = next_obs, infos
             self.states = {a: d.state for a, d in dec.items()}
             self.starts = torch.as_tensor(done, dtype=torch.float32)
-            t_inf += t1 - t0
+            t_inf += t_s - t0
+            t_spar += t1 - t_s
             t_env += t2 - t1
-        stats: dict[str, float] = {"perf/env_seconds": t_env, "perf/inference_seconds": t_inf}
+        stats: dict[str, float] = {
+            "perf/env_seconds": t_env,
+            "perf/inference_seconds": t_inf,
+            "perf/sparring_seconds": t_spar,
+        }
         if success:
             stats["charts/success_rate"] = float(np.mean(success))
             stats["charts/tracked_fraction"] = float(np.mean(tracked))

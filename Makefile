@@ -18,7 +18,7 @@ setup: $(STAMP)  ## create .venv and install needsrl with its dev and train extr
 
 run: setup  ## the main job: a short training run, its evaluation, and its episode GIF
 	rm -rf runs/quick
-	$(BIN)/needsrl train --out runs/quick --quiet total_env_steps=32000
+	$(BIN)/needsrl train --out runs/quick --quiet total_env_steps=128000
 	$(BIN)/needsrl evaluate runs/quick --episodes 100 --target evasive
 	$(BIN)/needsrl render --run runs/quick --out runs/quick/render --target evasive
 

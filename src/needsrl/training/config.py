@@ -40,8 +40,8 @@ class TrainConfig:
     """Also stop (at an update boundary) after this many minutes of wall time."""
     actor_lr: float = 1e-3
     """Adam learning rate of everything but the critic head (the paper's actor rate)."""
-    critic_lr: float = 1e-3
-    """Adam learning rate of the critic head. The paper's 1e-4 leaves our critic at the mean return (explained variance 0 after 300k env-steps; see BENCHMARKS.md), so the default is the actor's rate."""
+    critic_lr: float = 1e-4
+    """Adam learning rate of the critic head (the paper's). Before the encoder's features were normalised it left the critic at the mean return; now explained variance passes 0.7 within 50k env-steps (BENCHMARKS.md)."""
     gamma: float = 0.9
     """Discount factor (the paper's value)."""
     gae_lambda: float = 0.95

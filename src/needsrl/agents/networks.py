@@ -134,9 +134,9 @@ class RobotNetwork(nn.Module):
         )
         self.lstm = nn.LSTMCell(d, d)
         self.norm = nn.LayerNorm(d)
-        self._blocks = [self.map_cnn.out_dim, obs_space["vector"].shape[0]]
+        blocks = [self.map_cnn.out_dim, obs_space["vector"].shape[0]]
         if self.mate_cnn is not None:
-            self._blocks += [self.mate_cnn.out_dim, 1]
+            blocks += [self.mate_cnn.out_dim, 1]
         self.predictor = NeedPredictor(d, config.predictor_hidden)
         self.alignment = NeedsAlignment(config.predictor_hidden) if team else None
         self.actor = _mlp(d + 6, config.decision_hidden, 2)
@@ -149,7 +149,7 @@ class RobotNetwork(nn.Module):
         # own orthogonal columns: with one matrix the 11 vector features, where the target's
         # offset is, would weigh ~1/50 of the 576 map features.
         first = self.mlp[0].weight.data
-        for block in torch.split(first, self._blocks, dim=1):
+        for block in torch.split(first, blocks, dim=1):
             nn.init.orthogonal_(block, math.sqrt(2))
         _init_weights(self.actor)
         _init_weights(self.critic)

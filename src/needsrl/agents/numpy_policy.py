@@ -121,7 +121,7 @@ class NumpyPolicy:
         # LayerNorm's scale and shift folded in (LN(h) @ W = ((h - m) / s) @ (g W) + b W).
         heads = [(_linear(h[0]), _linear(h[2])) for h in net.predictor.heads]
         actor = [_linear(net.actor[i]) for i in (0, 2, 4)]
-        d, hidden = net.config.feature_dim, net.config.predictor_hidden
+        hidden = net.config.predictor_hidden
         feat_w = np.concatenate([w[:d] for (w, _), _ in heads] + [actor[0][0][:d]], axis=1)
         feat_b = np.concatenate([b for (_, b), _ in heads] + [actor[0][1]])
         gain, shift = _np(net.norm.weight), _np(net.norm.bias)

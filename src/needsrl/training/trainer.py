@@ -88,7 +88,9 @@ class Trainer:
             )
         self.sparring = np.arange(n - cfg.sparring_worlds, n)
         self.sparring_policies = [make_policy(cfg.sparring_policy) for _ in self.sparring]
-        own = np.arange(n - cfg.sparring_worlds)
+        self.learned = np.ones(n, bool)  # worlds where the network drives the target
+        self.learned[self.sparring] = False
+        own = np.flatnonzero(self.learned)
         self.columns = {
             a: own if a == TARGET and len(self.sparring) else slice(None) for a in agents
         }
@@ -108,7 +110,7 @@ class Trainer:
         dim = cfg.agent.feature_dim
         self.buffers = {
             a: RobotRollout.allocate(
-                spaces[a], cfg.rollout_steps, len(np.arange(n)[self.columns[a]]), cfg.seq_len, dim
+                spaces[a], cfg.rollout_steps, len(own) if a == TARGET else n, cfg.seq_len, dim
             )
             for a in self.trained
         }
@@ -166,8 +168,7 @@ class Trainer:
         returns = {a: np.zeros(n) for a in self.agents.agents}
         done_returns: dict[str, list[float]] = {a: [] for a in self.agents.agents}
         success, tracked, sparring_success = [], [], []
-        learned = np.ones(n, bool)
-        learned[self.sparring] = False
+        learned = self.learned
         t_env = t_inf = t_spar = 0.0
         for t in range(cfg.rollout_steps):
             t0 = time.perf_counter()

@@ -241,3 +241,62 @@ def test_policy_actions_are_float32_in_action_space(name):
                 actions[agent] = a
             env.step(actions)
     env.close()
+
+
+def _dijkstra(cost: np.ndarray, goal: tuple[int, int], h: float) -> np.ndarray:
+    """Reference shortest paths on the 8-neighbour grid (the CostField's graph), by heap."""
+    import heapq
+
+    n = len(cost)
+    d = np.full((n, n), np.inf)
+    d[goal] = 0.0
+    heap = [(0.0, goal)]
+    while heap:
+        dist, (i, j) = heapq.heappop(heap)
+        if dist > d[i, j]:
+            continue
+        for di in (-1, 0, 1):
+            for dj in (-1, 0, 1):
+                a, b = i + di, j + dj
+                if (di or dj) and 0 <= a < n and 0 <= b < n:
+                    nd = dist + h * np.hypot(di, dj) * 0.5 * (cost[i, j] + cost[a, b])
+                    if nd < d[a, b]:
+                        d[a, b] = nd
+                        heapq.heappush(heap, (nd, (a, b)))
+    return d
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_cost_field_is_the_shortest_path_of_its_grid(seed):
+    from needsrl.policies.planning import CostField
+    from needsrl.world.layout import random_layout
+
+    config = EnvConfig(arena_size=12.0, n_obstacles=4, destination_min_distance=5.0)
+    rng = np.random.default_rng(seed)
+    layout = random_layout(config, rng)
+    goal = rng.uniform(-5, 5, 2)
+    field = CostField(layout, goal, inflate=0.4, aerial=False)
+    n, h = field.n, field.h
+    centres = -layout.half + (np.arange(n) + 0.5) * h
+    clear = layout.grid_clearance(centres)
+    slack = np.clip(1.0 - (clear - 0.4), 0.0, 1.0)
+    cost = np.where(clear >= 0.4, 1.0 + 2.0 * slack, np.where(clear > 0, 10.0, np.inf))
+    gi, gj = field._cell(goal)
+    expected = _dijkstra(cost, (int(gi), int(gj)), h)
+    reachable = np.isfinite(expected)
+    np.testing.assert_allclose(field.costs[reachable], expected[reachable], rtol=1e-12)
+    assert (field.costs[~reachable] > expected[reachable].max()).all()
+
+
+@pytest.mark.parametrize("aerial", [False, True])
+def test_grid_clearance_equals_pointwise_clearance(aerial):
+    from needsrl.world.layout import random_layout
+
+    rng = np.random.default_rng(7)
+    for _ in range(5):
+        layout = random_layout(EnvConfig(), rng)
+        centres = np.linspace(-layout.half, layout.half, 37)
+        grid = np.stack(np.meshgrid(centres, centres, indexing="ij"), -1)
+        np.testing.assert_array_equal(
+            layout.grid_clearance(centres, aerial=aerial), layout.clearance(grid, aerial=aerial)
+        )

@@ -13,9 +13,9 @@ from typing import Protocol
 
 import numpy as np
 
+from needsrl.policies.planning import CostField, Lookahead, best_heading
 from needsrl.world.config import TARGET, TEAM, UAV
 from needsrl.world.geometry import segment_hits_box
-from needsrl.world.layout import Layout
 from needsrl.world.state import WorldState
 
 
@@ -60,103 +60,6 @@ def to_action(velocity: np.ndarray, state: WorldState, agent: str) -> np.ndarray
     """A desired velocity in m/s -> the env action (per-axis scaled, clipped)."""
     a = velocity / state.config.robot(agent).max_speed
     return np.clip(a, -1.0, 1.0).astype(np.float32)
-
-
-class CostField:
-    """Path costs to a goal over a grid of the free space of one robot's layer.
-
-    A metre costs 1 in the open, up to 3 within ``influence`` of the ``inflate`` margin
-    around hazards and 10 inside that margin (so a robot there still finds its way out and
-    tight passages stay usable); cells inside obstacles are blocked. Costs are relaxed over
-    8-neighbour moves until they settle (one pass per cell of path length).
-    """
-
-    def __init__(
-        self,
-        layout: Layout,
-        goal: np.ndarray,
-        inflate: float,
-        aerial: bool,
-        cell: float = 0.5,
-        influence: float = 1.0,
-    ) -> None:
-        self.layout, self.goal = layout, np.array(goal, dtype=np.float64)
-        half = layout.half
-        self.n = n = max(2, int(np.ceil(2 * half / cell)))
-        self.h = h = 2 * half / n
-        centres = -half + (np.arange(n) + 0.5) * h
-        grid = np.stack(np.meshgrid(centres, centres, indexing="ij"), -1)
-        clear = layout.clearance(grid, aerial=aerial)
-        slack = np.clip(1.0 - (clear - inflate) / influence, 0.0, 1.0)
-        cost = np.where(clear >= inflate, 1.0 + 2.0 * slack, np.where(clear > 0, 10.0, np.inf))
-        d = np.full((n, n), np.inf)
-        gi, gj = self._cell(self.goal)
-        d[gi, gj] = 0.0
-        padded_cost = np.pad(cost, 1, constant_values=np.inf)
-        moves = [(1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)]
-        steps = []
-        for dx, dy in moves:
-            neighbour = padded_cost[1 + dx : 1 + dx + n, 1 + dy : 1 + dy + n]
-            steps.append((dx, dy, h * float(np.hypot(dx, dy)) * 0.5 * (cost + neighbour)))
-        for _ in range(4 * n * n):
-            padded = np.pad(d, 1, constant_values=np.inf)
-            new = d.copy()
-            for dx, dy, step in steps:
-                np.minimum(new, padded[1 + dx : 1 + dx + n, 1 + dy : 1 + dy + n] + step, out=new)
-            if np.array_equal(new, d):
-                break
-            d = new
-        finite = np.isfinite(d)
-        # Blocked or unreachable cells: worse than any reachable one, so paths avoid them.
-        self.costs = np.where(finite, d, (d[finite].max() if finite.any() else 0.0) + 100.0)
-
-    def _cell(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        ij = np.floor((np.asarray(points) + self.layout.half) / self.h).astype(int)
-        ij = np.clip(ij, 0, self.n - 1)
-        return ij[..., 0], ij[..., 1]
-
-    def __call__(self, points: np.ndarray) -> np.ndarray:
-        """Bilinearly interpolated path cost at ``points [..., 2]``."""
-        u = (np.asarray(points) + self.layout.half) / self.h - 0.5
-        u = np.clip(u, 0.0, self.n - 1.0)
-        i0 = np.minimum(np.floor(u).astype(int), self.n - 2)
-        f = u - i0
-        c = self.costs
-        a, b = i0[..., 0], i0[..., 1]
-        fx, fy = f[..., 0], f[..., 1]
-        return (
-            c[a, b] * (1 - fx) * (1 - fy)
-            + c[a + 1, b] * fx * (1 - fy)
-            + c[a, b + 1] * (1 - fx) * fy
-            + c[a + 1, b + 1] * fx * fy
-        )
-
-
-_ANGLES = np.linspace(-np.pi, np.pi, 24, endpoint=False)
-_DIRECTIONS = np.stack([np.cos(_ANGLES), np.sin(_ANGLES)], 1)
-
-
-def best_heading(
-    state: WorldState,
-    agent: str,
-    score: Callable[[np.ndarray], np.ndarray],
-    lookahead: float = 0.5,
-) -> np.ndarray:
-    """The unit direction whose point ``lookahead`` m ahead has the lowest ``score``.
-
-    Directions whose look-ahead point is not clear of the robot's layer are skipped; zero
-    when none is clear or when standing still scores best.
-    """
-    p = state.positions[agent]
-    radius = state.config.robot(agent).radius
-    ahead = p + lookahead * _DIRECTIONS
-    ok = state.layout.clearance(ahead, aerial=agent == UAV) >= radius + 0.05
-    if not ok.any():
-        return np.zeros(2)
-    values = np.where(ok, score(ahead), np.inf)
-    k = int(np.argmin(values))
-    here = float(score(p[None])[0])
-    return _DIRECTIONS[k] if values[k] < here - 1e-9 else np.zeros(2)
 
 
 def _blocked(state: WorldState, agent: str, goal: np.ndarray) -> bool:
@@ -275,15 +178,16 @@ class Evasive:
             (state.positions[a], state.config.robot(a).obs_range + self.buffer) for a in TEAM
         ]
 
-        def threat(points: np.ndarray) -> np.ndarray:
-            return self.flee_weight * sum(
-                np.maximum(reach - np.hypot(*(points - q).T), 0.0) for q, reach in pursuers
-            )
-
+        look = Lookahead(state, agent)
+        q = look.points
+        path_cost = field(q)
+        threat = self.flee_weight * sum(
+            np.maximum(reach - np.hypot(*(q - at).T), 0.0) for at, reach in pursuers
+        )
         uav, reach = pursuers[0]
         out = p - uav
         dist = float(np.hypot(*out))
-        path = best_heading(state, agent, field)
+        path = look.best(path_cost)
         if 1e-6 < dist < reach + 0.5 and float(path @ out) < 0:
             # The way on leads into the UAV's view: go around it instead, on the side the
             # path leans to; the other way when a wall or obstacle blocks that side.
@@ -293,13 +197,13 @@ class Evasive:
                 self.side = 1.0 if float(path @ t) >= 0 else -1.0
             for _ in range(2):
                 want = _unit(self.side * t + min(max(reach - dist, 0.0), 2.0) * u)
-                v = best_heading(state, agent, lambda q, w=want: threat(q) - (q - p) @ w)
+                v = look.best(threat - (q - p) @ want)
                 if float(v @ want) > 0.3:
                     break
                 self.side = -self.side
         else:
             self.side = None
-            v = best_heading(state, agent, lambda q: field(q) + threat(q))
+            v = look.best(path_cost + threat)
         return to_action(v * state.config.robot(agent).max_speed, state, agent)
 
 

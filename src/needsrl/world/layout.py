@@ -51,6 +51,24 @@ class Layout:
             d = np.minimum(d, point_box_distance(points, self.lo[mask], self.hi[mask]).min(-1))
         return d
 
+    def grid_clearance(self, centres: np.ndarray, aerial: bool = False) -> np.ndarray:
+        """:meth:`clearance` at every grid point ``(centres[i], centres[j])``: ``[n, n]``.
+
+        The same distances, found per axis first: a box's x and y gaps depend on one
+        coordinate each, which makes the grid's cost that of its rows plus its columns.
+        """
+        c = np.asarray(centres, dtype=np.float64)
+        edge = np.minimum(c + self.half, self.half - c)
+        d = np.minimum(edge[:, None], edge[None, :])
+        mask = self.tall if aerial else slice(None)
+        lo, hi = self.lo[mask], self.hi[mask]
+        if len(lo):
+            gap_x = np.maximum(np.maximum(lo[:, 0] - c[:, None], c[:, None] - hi[:, 0]), 0.0)
+            gap_y = np.maximum(np.maximum(lo[:, 1] - c[:, None], c[:, None] - hi[:, 1]), 0.0)
+            squared = (gap_x * gap_x)[:, None, :] + (gap_y * gap_y)[None, :, :]  # [n, n, N]
+            d = np.minimum(d, np.sqrt(squared.min(-1)))
+        return d
+
 
 def random_layout(config: EnvConfig, rng: np.random.Generator) -> Layout:
     """Draw a layout: one obstacle per cell of a jittered grid (cells chosen at random)."""

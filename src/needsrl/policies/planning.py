@@ -1,0 +1,128 @@
+"""Path planning for the scripted policies: grid path costs and look-ahead headings."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from needsrl.world.config import UAV
+from needsrl.world.layout import Layout
+from needsrl.world.state import WorldState
+
+
+class CostField:
+    """Path costs to a goal over a grid of the free space of one robot's layer.
+
+    A metre costs 1 in the open, up to 3 within ``influence`` of the ``inflate`` margin
+    around hazards and 10 inside that margin (so a robot there still finds its way out and
+    tight passages stay usable); cells inside obstacles are blocked. Costs are relaxed over
+    8-neighbour moves until they settle (one pass per cell of path length).
+    """
+
+    def __init__(
+        self,
+        layout: Layout,
+        goal: np.ndarray,
+        inflate: float,
+        aerial: bool,
+        cell: float = 0.5,
+        influence: float = 1.0,
+    ) -> None:
+        self.layout, self.goal = layout, np.array(goal, dtype=np.float64)
+        half = layout.half
+        self.n = n = max(2, int(np.ceil(2 * half / cell)))
+        self.h = h = 2 * half / n
+        centres = -half + (np.arange(n) + 0.5) * h
+        clear = layout.grid_clearance(centres, aerial=aerial)
+        slack = np.clip(1.0 - (clear - inflate) / influence, 0.0, 1.0)
+        cost = np.where(clear >= inflate, 1.0 + 2.0 * slack, np.where(clear > 0, 10.0, np.inf))
+        padded = np.full((n + 2, n + 2), np.inf)  # costs with a blocked border, reused
+        d = padded[1:-1, 1:-1]
+        gi, gj = self._cell(self.goal)
+        d[gi, gj] = 0.0
+        padded_cost = np.pad(cost, 1, constant_values=np.inf)
+        moves = [(1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)]
+        steps = []
+        for dx, dy in moves:
+            neighbour = padded_cost[1 + dx : 1 + dx + n, 1 + dy : 1 + dy + n]
+            step = h * float(np.hypot(dx, dy)) * 0.5 * (cost + neighbour)
+            steps.append((padded[1 + dx : 1 + dx + n, 1 + dy : 1 + dy + n], step))
+        new, via = np.empty((n, n)), np.empty((n, n))
+        for _ in range(4 * n * n):
+            new[...] = d
+            for neighbour, step in steps:
+                np.minimum(new, np.add(neighbour, step, out=via), out=new)
+            if np.array_equal(new, d):
+                break
+            d[...] = new
+        d = d.copy()
+        finite = np.isfinite(d)
+        # Blocked or unreachable cells: worse than any reachable one, so paths avoid them.
+        self.costs = np.where(finite, d, (d[finite].max() if finite.any() else 0.0) + 100.0)
+
+    def _cell(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        ij = np.floor((np.asarray(points) + self.layout.half) / self.h).astype(int)
+        ij = np.clip(ij, 0, self.n - 1)
+        return ij[..., 0], ij[..., 1]
+
+    def __call__(self, points: np.ndarray) -> np.ndarray:
+        """Bilinearly interpolated path cost at ``points [..., 2]``."""
+        u = (np.asarray(points) + self.layout.half) / self.h - 0.5
+        u = np.clip(u, 0.0, self.n - 1.0)
+        i0 = np.minimum(np.floor(u).astype(int), self.n - 2)
+        f = u - i0
+        c = self.costs
+        a, b = i0[..., 0], i0[..., 1]
+        fx, fy = f[..., 0], f[..., 1]
+        return (
+            c[a, b] * (1 - fx) * (1 - fy)
+            + c[a + 1, b] * fx * (1 - fy)
+            + c[a, b + 1] * (1 - fx) * fy
+            + c[a + 1, b + 1] * fx * fy
+        )
+
+
+_ANGLES = np.linspace(-np.pi, np.pi, 24, endpoint=False)
+_DIRECTIONS = np.stack([np.cos(_ANGLES), np.sin(_ANGLES)], 1)
+
+
+class Lookahead:
+    """The candidate moves of one robot at one step: 24 headings, ``lookahead`` m ahead.
+
+    ``points`` are the 24 look-ahead points and, last, the robot's own position; several
+    scores over the same points (as :class:`~needsrl.policies.scripted.Evasive` weighs)
+    share one clearance test and one evaluation of each score term.
+    """
+
+    def __init__(self, state: WorldState, agent: str, lookahead: float = 0.5) -> None:
+        p = state.positions[agent]
+        radius = state.config.robot(agent).radius
+        ahead = p + lookahead * _DIRECTIONS
+        self.points = np.concatenate([ahead, p[None]])
+        self.clear = state.layout.clearance(ahead, aerial=agent == UAV) >= radius + 0.05
+        """``[24]`` bool: directions whose look-ahead point is clear of the robot's layer."""
+
+    def best(self, scores: np.ndarray) -> np.ndarray:
+        """The unit heading with the lowest of ``scores`` (over :attr:`points`) among clear
+        directions; zero when none is clear or when standing still scores best."""
+        if not self.clear.any():
+            return np.zeros(2)
+        values = np.where(self.clear, scores[:-1], np.inf)
+        k = int(np.argmin(values))
+        return _DIRECTIONS[k] if values[k] < scores[-1] - 1e-9 else np.zeros(2)
+
+
+def best_heading(
+    state: WorldState,
+    agent: str,
+    score: Callable[[np.ndarray], np.ndarray],
+    lookahead: float = 0.5,
+) -> np.ndarray:
+    """The unit direction whose point ``lookahead`` m ahead has the lowest ``score``.
+
+    Directions whose look-ahead point is not clear of the robot's layer are skipped; zero
+    when none is clear or when standing still scores best.
+    """
+    look = Lookahead(state, agent, lookahead)
+    return look.best(score(look.points)) if look.clear.any() else np.zeros(2)

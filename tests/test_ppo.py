@@ -148,6 +148,23 @@ def test_same_seed_gives_identical_metrics(tmp_path):
     assert _metrics(tmp_path / "a") == _metrics(tmp_path / "b")
 
 
+def test_parallel_updates_are_deterministic_and_match_sequential_ones(tmp_path):
+    # Two torch threads: the three robots' updates run in two threads, one torch thread each.
+    runs = {}
+    for name, parallel in (("a", True), ("b", True), ("sequential", False)):
+        t = Trainer(small(torch_threads=2, parallel_updates=parallel), tmp_path / name)
+        assert (t.pool is not None) == parallel
+        t.run(progress=False)
+        t.close()
+        runs[name] = _metrics(tmp_path / name)
+    assert torch.get_num_threads() == 2  # restored after the parallel updates
+    assert runs["a"] == runs["b"]
+    for par, seq in zip(runs["a"], runs["sequential"], strict=True):
+        assert par.keys() == seq.keys()
+        for k, v in seq.items():  # the same orders and data: float rounding apart
+            assert par[k] == pytest.approx(v, rel=1e-3, abs=1e-5), k
+
+
 def test_resumed_run_matches_uninterrupted(tmp_path):
     cfg = small(torch_threads=1, checkpoint_every=1)
     full = Trainer(cfg, tmp_path / "full")

@@ -64,6 +64,9 @@ class TrainConfig:
     """Normalise advantages per robot and minibatch."""
     torch_threads: int = 2
     """torch.set_num_threads for the run."""
+    parallel_updates: bool = True
+    """Run the robots' PPO updates side by side, ``torch_threads`` at a time with one torch
+    thread each (the small networks use one thread each better than two threads together)."""
     checkpoint_every: int = 10
     """Write a checkpoint every this many updates (and at the end)."""
 

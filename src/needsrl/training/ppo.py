@@ -88,22 +88,35 @@ def forward_sequences(
     return log_prob, entropy, value.reshape(length, b), aligned.reshape(length, b, 3)
 
 
+def sequence_orders(
+    data: RobotRollout, cfg: TrainConfig, generator: torch.Generator
+) -> torch.Tensor:
+    """A random order of the rollout's sequences for each epoch: ``[epochs, S]``.
+
+    Drawn apart from :func:`ppo_update` so that the trainer can draw every robot's orders
+    from its one generator, in a fixed order, before the updates run side by side.
+    """
+    steps, n = data.rewards.shape
+    total = steps // cfg.seq_len * n
+    return torch.stack([torch.randperm(total, generator=generator) for _ in range(cfg.epochs)])
+
+
 def ppo_update(
     net: RobotNetwork,
     optimizer: torch.optim.Optimizer,
     data: RobotRollout,
     cfg: TrainConfig,
-    generator: torch.Generator,
+    orders: torch.Tensor,
 ) -> dict[str, float]:
-    """Epochs of clipped PPO over whole sequences; returns the update's mean metrics."""
+    """Epochs of clipped PPO over whole sequences, in ``orders`` (from :func:`sequence_orders`);
+    returns the update's mean metrics."""
     seqs = to_sequences(data, cfg.seq_len)
     total = seqs.actions.shape[1]
     size = total // cfg.minibatches
     train_needs = net.config.trains_predictor
     sums: dict[str, float] = {}
     count = 0
-    for _ in range(cfg.epochs):
-        order = torch.randperm(total, generator=generator)
+    for order in orders:
         for m in range(cfg.minibatches):
             mb = seqs.select(order[m * size : (m + 1) * size])
             log_prob, entropy, value, aligned = forward_sequences(net, mb)

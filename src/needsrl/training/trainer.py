@@ -2,7 +2,7 @@
 
 Each update: collect ``rollout_steps`` decisions in ``num_envs`` worlds (inference batched
 per robot, the team exchanging predictions at each step), then run each robot's own PPO
-update on its own data with its own Adam. Updates end on episode boundaries, which is where
+update on its own data with its own Adam (side by side in threads: ``parallel_updates``). Updates end on episode boundaries, which is where
 checkpoints are written, so a resumed run continues exactly as an uninterrupted one.
 """
 
@@ -11,6 +11,7 @@ from __future__ import annotations
 import resource
 import signal
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -26,7 +27,7 @@ from needsrl.policies import make_policy, reset_policy
 from needsrl.training.checkpoint import load_checkpoint, load_network, save_checkpoint
 from needsrl.training.config import TrainConfig
 from needsrl.training.logger import RunLogger
-from needsrl.training.ppo import ppo_update
+from needsrl.training.ppo import ppo_update, sequence_orders
 from needsrl.training.rollout import RobotRollout, gae
 from needsrl.world.config import TARGET, TEAM
 
@@ -95,6 +96,8 @@ class Trainer:
             a: own if a == TARGET and len(self.sparring) else slice(None) for a in agents
         }
         self.generator = torch.Generator().manual_seed(cfg.seed)
+        workers = min(cfg.torch_threads, len(self.trained)) if cfg.parallel_updates else 1
+        self.pool = ThreadPoolExecutor(workers, "needsrl-ppo") if workers > 1 else None
         self.update, self.env_steps, self.elapsed = 0, 0, 0.0
         self._stop = False
         self.out.mkdir(parents=True, exist_ok=True)
@@ -260,7 +263,7 @@ class Trainer:
         obs = {a: to_torch(self.obs[a]) for a in self.agents.agents}
         with torch.inference_mode():
             last = self.agents.act(obs, self.states, self.starts)
-        metrics: dict[str, float] = {}
+        orders = {}
         for a in self.trained:
             buf = self.buffers[a]
             cols = self.columns[a]
@@ -273,7 +276,24 @@ class Trainer:
                 cfg.gamma,
                 cfg.gae_lambda,
             )
-            out = ppo_update(self.agents.networks[a], self.optimizers[a], buf, cfg, self.generator)
+            orders[a] = sequence_orders(buf, cfg, self.generator)
+
+        def update(a: str) -> dict[str, float]:
+            return ppo_update(
+                self.agents.networks[a], self.optimizers[a], self.buffers[a], cfg, orders[a]
+            )
+
+        if self.pool is None:
+            results = [update(a) for a in self.trained]
+        else:
+            # Each robot's update touches only its own network and optimiser.
+            torch.set_num_threads(1)
+            try:
+                results = list(self.pool.map(update, self.trained))
+            finally:
+                torch.set_num_threads(cfg.torch_threads)
+        metrics: dict[str, float] = {}
+        for a, out in zip(self.trained, results, strict=True):
             metrics.update({k.replace("losses/", f"losses/{a}/"): v for k, v in out.items()})
         return metrics
 
@@ -329,3 +349,5 @@ class Trainer:
 
     def close(self) -> None:
         self.env.close()
+        if self.pool is not None:
+            self.pool.shutdown()

@@ -19,7 +19,7 @@ import numpy as np
 import torch
 
 from needsrl.agents.runtime import NeedsAgents, to_torch
-from needsrl.bench.env_bench import machine
+from needsrl.bench.env_bench import bench_simple_tag, machine
 from needsrl.configs import apply_overrides
 from needsrl.env.vector import VectorTrackingEnv
 from needsrl.training.config import TrainConfig
@@ -89,13 +89,22 @@ def run_train_bench(updates: int = 8) -> str:
     steps = cfg.env_steps_per_update * len(history)
     robots = 3
     lat = latency(cfg)
+    # This machine's speed drifts between sessions (up to 2.5x); a fixed workload measured
+    # in the same run lets figures from different runs be compared.
+    tag = bench_simple_tag(5.0)
+    yardstick = (
+        f"{tag.name} in the same run: {tag.per_second:,.0f} env-steps/s"
+        if tag is not None
+        else "simple_tag_v3 yardstick skipped: install the bench extra (`pip install mpe2`)"
+    )
     lines = [
         f"Machine: {machine()}; torch {torch.__version__}, {cfg.torch_threads} threads",
         "",
         f"Default config: {cfg.num_envs} worlds x {cfg.rollout_steps} steps per update, "
         f"{cfg.epochs} epochs x {cfg.minibatches} minibatches of {cfg.seq_len}-step sequences, "
         f"3 learning robots, {cfg.sparring_worlds} of the worlds sparring against "
-        f"{cfg.sparring_policy}; {len(history)} updates after a warm-up.",
+        f"{cfg.sparring_policy}, parallel_updates={cfg.parallel_updates}; "
+        f"{len(history)} updates after a warm-up.",
         "",
         "| | value |",
         "|---|---:|",
@@ -107,6 +116,8 @@ def run_train_bench(updates: int = 8) -> str:
         f"| time in inference (3 networks, batched) | {inf_s / total:.0%} |",
         f"| time in the sparring worlds' scripted target ({cfg.sparring_worlds} worlds) | {spar_s / total:.0%} |",
         f"| time in PPO updates (3 robots) | {upd_s / total:.0%} |",
+        "",
+        f"Machine-speed yardstick: {yardstick}.",
         "",
         "Batch-1 decision latency (ms per call, 1 thread):",
         "",

@@ -37,7 +37,9 @@ class CostField:
         clear = layout.grid_clearance(centres, aerial=aerial)
         slack = np.clip(1.0 - (clear - inflate) / influence, 0.0, 1.0)
         cost = np.where(clear >= inflate, 1.0 + 2.0 * slack, np.where(clear > 0, 10.0, np.inf))
-        padded = np.full((n + 2, n + 2), np.inf)  # costs with a blocked border, reused
+        # Path costs with a blocked border; d is its interior, so the shifted views of the
+        # border array in `steps` see every update of d without a new pad per pass.
+        padded = np.full((n + 2, n + 2), np.inf)
         d = padded[1:-1, 1:-1]
         gi, gj = self._cell(self.goal)
         d[gi, gj] = 0.0
@@ -48,11 +50,11 @@ class CostField:
             neighbour = padded_cost[1 + dx : 1 + dx + n, 1 + dy : 1 + dy + n]
             step = h * float(np.hypot(dx, dy)) * 0.5 * (cost + neighbour)
             steps.append((padded[1 + dx : 1 + dx + n, 1 + dy : 1 + dy + n], step))
-        new, via = np.empty((n, n)), np.empty((n, n))
+        new, arrival = np.empty((n, n)), np.empty((n, n))
         for _ in range(4 * n * n):
             new[...] = d
             for neighbour, step in steps:
-                np.minimum(new, np.add(neighbour, step, out=via), out=new)
+                np.minimum(new, np.add(neighbour, step, out=arrival), out=new)
             if np.array_equal(new, d):
                 break
             d[...] = new

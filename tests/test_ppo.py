@@ -234,6 +234,7 @@ def test_needs_inputs_follow_the_mode():
         ({"minibatches": 1000}, "minibatches"),
         ({"sparring_fraction": 1.0}, "sparring_fraction"),
         ({"sparring_policy": "teleport"}, "sparring_policy"),
+        ({"best_window": -1}, "best_window"),
     ],
 )
 def test_bad_train_config_names_the_field(overrides, field):
@@ -366,3 +367,29 @@ def test_sparring_worlds_train_the_team_but_not_the_target(tmp_path):
     assert 0.0 <= stats["charts/success_rate_sparring"] <= 1.0
     trainer.learn()  # the target's PPO runs on its two worlds
     trainer.close()
+
+
+def test_best_checkpoint_keeps_the_peak_of_the_sparring_return(tmp_path):
+    from needsrl.experiments.evaluate import evaluate_run, load_run
+    from needsrl.training.checkpoint import load_checkpoint
+
+    cfg = small(num_envs=4, sparring_fraction=0.5, best_window=2)
+    cfg = apply_overrides(cfg, {"total_env_steps": cfg.env_steps_per_update * 4})
+    trainer = Trainer(cfg, tmp_path)
+    history = trainer.run(progress=False)
+    trainer.close()
+    returns = [h["charts/team_return_sparring"] for h in history]
+    windows = [(returns[i - 1] + returns[i]) / 2 for i in range(1, len(returns))]
+    best = load_checkpoint(tmp_path / "best.pt")
+    assert best["counters"]["best_score"] == pytest.approx(max(windows))
+    assert best["counters"]["update"] == int(np.argmax(windows)) + 2  # the window's last
+    result = evaluate_run(tmp_path, episodes=2, target="evasive", checkpoint="best")
+    assert result["checkpoint"] == "best"
+    assert result["update"] == best["counters"]["update"]
+    with pytest.raises(ValueError, match="checkpoint"):
+        load_run(tmp_path, "evasive", checkpoint="latest")
+    # The window and the best score survive a resume.
+    resumed = Trainer(cfg, tmp_path, resume=True)
+    assert resumed.best_score == pytest.approx(max(windows))
+    assert resumed.recent_sparring == pytest.approx(returns[-2:])
+    resumed.close()

@@ -132,7 +132,7 @@ def run_learn_bench(
     minutes: float = 30.0, out: str | Path = "runs/bench-learn", episodes: int = 100
 ) -> str:
     """Train the default config for at most ``minutes``, then evaluate against ``evasive``."""
-    from needsrl.experiments.evaluate import evaluate_run, evaluate_scripted
+    from needsrl.experiments.evaluate import CHECKPOINTS, evaluate_run, evaluate_scripted
     from needsrl.training.logger import read_metrics
 
     out = Path(out)
@@ -144,15 +144,22 @@ def run_learn_bench(
     trainer.run(progress=False)
     trainer.close()
     wall = time.perf_counter() - t0
-    learned = [evaluate_run(out, episodes, "evasive", sampled=s) for s in (False, True)]
+    learned = [
+        evaluate_run(out, episodes, "evasive", sampled=s, checkpoint=c)
+        for c in ("last", "best")
+        if (out / CHECKPOINTS[c]).is_file()
+        for s in (False, True)
+    ]
     base = [
         evaluate_scripted(t, "evasive", episodes, cfg.env)
         for t in ("random", "static", "greedy_pursuit")
     ]
     curve = plot_curve(read_metrics(out), out / "learning_curve.png")
+    names = {"last": "last checkpoint", "best": "best.pt"}
     rows = [
-        f"| learned team, mean actions | {learned[0]['success_rate']:.2f} | {learned[0]['tracked_fraction']:.3f} | {learned[0]['team_return']:.1f} |",
-        f"| learned team, sampled actions | {learned[1]['success_rate']:.2f} | {learned[1]['tracked_fraction']:.3f} | {learned[1]['team_return']:.1f} |",
+        f"| learned team ({names[r['checkpoint']]}, update {r['update']}), {r['actions']} actions "
+        f"| {r['success_rate']:.2f} | {r['tracked_fraction']:.3f} | {r['team_return']:.1f} |"
+        for r in learned
     ]
     rows += [
         f"| {b['team']} team | {b['success_rate']:.2f} | {b['tracked_fraction']:.3f} | {b['team_return']:.1f} |"
@@ -193,6 +200,9 @@ def plot_curve(rows: list[dict], path: Path) -> Path:
     )
     ax1.legend()
     ax2.plot(steps, [r.get("charts/team_return", np.nan) for r in rows], label="team")
+    if any("charts/team_return_sparring" in r for r in rows):
+        sparring = [r.get("charts/team_return_sparring", np.nan) for r in rows]
+        ax2.plot(steps, sparring, label="team vs sparring target", alpha=0.7)
     ax2.plot(steps, [r.get("charts/return_target_0", np.nan) for r in rows], label="target")
     ax2.set(xlabel="env-steps (millions)", ylabel="episode return")
     ax2.legend()

@@ -107,7 +107,13 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     from needsrl.experiments.evaluate import evaluate_run
 
     results = [
-        evaluate_run(args.run, args.episodes, args.target, sampled=mode == "sampled")
+        evaluate_run(
+            args.run,
+            args.episodes,
+            args.target,
+            sampled=mode == "sampled",
+            checkpoint=args.checkpoint,
+        )
         for mode in (["mean", "sampled"] if args.actions == "both" else [args.actions])
     ]
     if args.json:
@@ -115,7 +121,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     else:
         for r in results:
             print(
-                f"{r['run']} vs {r['target']} ({r['actions']} actions, {r['episodes']} episodes): "
+                f"{r['run']} ({r['checkpoint']}: update {r['update']}) vs {r['target']} "
+                f"({r['actions']} actions, {r['episodes']} episodes): "
                 f"success {r['success_rate']:.2f}, tracked {r['tracked_fraction']:.3f}, "
                 f"team return {r['team_return']:.1f}"
             )
@@ -164,6 +171,12 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--episodes", type=int, default=100)
     e.add_argument("--target", default="self", help="self (the run's target) or a scripted policy")
     e.add_argument("--actions", choices=["mean", "sampled", "both"], default="both")
+    e.add_argument(
+        "--checkpoint",
+        choices=["last", "best"],
+        default="last",
+        help="last (checkpoint.pt) or best (best.pt: peak return against the sparring target)",
+    )
     e.add_argument("--json", action="store_true", help="print JSON")
     e.set_defaults(func=cmd_evaluate)
 

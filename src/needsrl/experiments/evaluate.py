@@ -61,12 +61,22 @@ def _episodes(
     }
 
 
-def load_run(run: str | Path, target: str) -> tuple[TrainConfig, dict, str | None]:
+CHECKPOINTS = {"last": "checkpoint.pt", "best": "best.pt"}
+"""A run's checkpoints by name: the latest, and the networks kept at the peak of the team's
+return against the sparring target (``TrainConfig.best_window``)."""
+
+
+def load_run(
+    run: str | Path, target: str, checkpoint: str = "last"
+) -> tuple[TrainConfig, dict, str | None]:
     """A run's config, checkpoint, and the scripted target policy to play against
-    (``None``: the run's trained target network). ``target``: ``self`` or a policy name."""
+    (``None``: the run's trained target network). ``target``: ``self`` or a policy name;
+    ``checkpoint``: a name in :data:`CHECKPOINTS`."""
     run = Path(run)
+    if checkpoint not in CHECKPOINTS:
+        raise ValueError(f"checkpoint: got {checkpoint!r}; allowed: one of {sorted(CHECKPOINTS)}")
     cfg = load_yaml(TrainConfig, run / "config.yaml")
-    ckpt = load_checkpoint(run)
+    ckpt = load_checkpoint(run / CHECKPOINTS[checkpoint])
     allowed = ("self", *sorted(POLICIES))
     if target not in allowed:
         raise ValueError(f"target: got {target!r}; allowed: one of {allowed}")
@@ -92,11 +102,13 @@ def evaluate_run(
     sampled: bool = False,
     num_envs: int = 25,
     seed: int = EVAL_SEED,
+    checkpoint: str = "last",
 ) -> dict[str, Any]:
     """Evaluate a run's team. ``target``: ``self`` (the run's own target: its trained
     network, or the scripted policy it trained against) or a scripted policy name.
-    ``sampled`` draws actions from the policies; otherwise the Gaussian means are used."""
-    cfg, ckpt, scripted = load_run(run, target)
+    ``sampled`` draws actions from the policies; otherwise the Gaussian means are used.
+    ``checkpoint``: ``last`` or ``best`` (:data:`CHECKPOINTS`)."""
+    cfg, ckpt, scripted = load_run(run, target, checkpoint)
     env = VectorTrackingEnv(cfg.env, min(num_envs, episodes), target_policy=scripted)
     spaces = {a: env.observation_space(a) for a in env.possible_agents}
     agents = load_agents(cfg, ckpt, spaces, source=run)
@@ -121,6 +133,8 @@ def evaluate_run(
     opponent = target if target != "self" else (scripted or "self (trained target)")
     return {
         "run": str(run),
+        "checkpoint": checkpoint,
+        "update": ckpt["counters"]["update"],
         "target": opponent,
         "actions": "sampled" if sampled else "mean",
         **result,

@@ -69,6 +69,9 @@ class TrainConfig:
     thread each (the small networks use one thread each better than two threads together)."""
     checkpoint_every: int = 10
     """Write a checkpoint every this many updates (and at the end)."""
+    best_window: int = 10
+    """Also keep best.pt: the networks where the team's mean return against the sparring
+    target over the last this many updates peaked (0: off; needs sparring worlds)."""
 
     def __post_init__(self) -> None:
         allowed = ("learn", "frozen", *sorted(POLICIES))
@@ -136,6 +139,7 @@ class TrainConfig:
             v = getattr(self, f)
             check(v >= 0, f, "a number >= 0", v)
         check(self.torch_threads >= 1, "torch_threads", "an integer >= 1", self.torch_threads)
+        check(self.best_window >= 0, "best_window", "an integer >= 0", self.best_window)
         check(
             self.checkpoint_every >= 1, "checkpoint_every", "an integer >= 1", self.checkpoint_every
         )

@@ -99,6 +99,9 @@ class Trainer:
         workers = min(cfg.torch_threads, len(self.trained)) if cfg.parallel_updates else 1
         self.pool = ThreadPoolExecutor(workers, "needsrl-ppo") if workers > 1 else None
         self.update, self.env_steps, self.elapsed = 0, 0, 0.0
+        # The last best_window updates' sparring team returns, and their best mean so far.
+        self.recent_sparring: list[float] = []
+        self.best_score = float("-inf")
         self._stop = False
         self.out.mkdir(parents=True, exist_ok=True)
         if resume:
@@ -119,6 +122,9 @@ class Trainer:
         }
 
     # --- checkpoints --------------------------------------------------------------------
+    def _counters(self) -> dict[str, Any]:
+        return {"update": self.update, "env_steps": self.env_steps, "elapsed": self.elapsed}
+
     def checkpoint(self) -> None:
         save_checkpoint(
             self.out / "checkpoint.pt",
@@ -130,13 +136,35 @@ class Trainer:
                 "torch_rng": torch.get_rng_state(),
                 "generator": self.generator.get_state(),
                 "episode_starts": self.env.episode_starts(),
-                "counters": {
-                    "update": self.update,
-                    "env_steps": self.env_steps,
-                    "elapsed": self.elapsed,
-                },
+                "counters": self._counters(),
+                "best": {"recent": self.recent_sparring, "score": self.best_score},
             },
         )
+
+    def _keep_best(self, stats: dict[str, float]) -> None:
+        """Write best.pt when the windowed team return against the sparring target peaks.
+
+        The sparring worlds play the same scripted evader that evaluation uses, on training
+        seeds; with three quarters of its worlds against the co-learning target the team
+        can drift away from what beats the evader (BENCHMARKS.md), so the peak is kept.
+        """
+        size = self.cfg.best_window
+        if not size or "charts/team_return_sparring" not in stats:
+            return
+        recent = (self.recent_sparring + [stats["charts/team_return_sparring"]])[-size:]
+        self.recent_sparring = recent
+        score = float(np.mean(recent))
+        if len(recent) == size and score > self.best_score:
+            self.best_score = score
+            save_checkpoint(
+                self.out / "best.pt",
+                {
+                    "version": needsrl.__version__,
+                    "config": to_dict(self.cfg),
+                    "networks": self.agents.state_dict(),
+                    "counters": {**self._counters(), "best_score": score},
+                },
+            )
 
     def _resume(self) -> None:
         data = load_checkpoint(self.out / "checkpoint.pt")
@@ -161,6 +189,8 @@ class Trainer:
         counters = data["counters"]
         self.update, self.env_steps = counters["update"], counters["env_steps"]
         self.elapsed = counters["elapsed"]
+        best = data.get("best", {"recent": [], "score": float("-inf")})
+        self.recent_sparring, self.best_score = best["recent"], best["score"]
         save_yaml(self.cfg, self.out / "config.yaml")
         self.obs, self.infos = self.env.replay_episode_starts(data["episode_starts"])
 
@@ -170,7 +200,7 @@ class Trainer:
         cfg, n = self.cfg, self.cfg.num_envs
         returns = {a: np.zeros(n) for a in self.agents.agents}
         done_returns: dict[str, list[float]] = {a: [] for a in self.agents.agents}
-        success, tracked, sparring_success = [], [], []
+        success, tracked, sparring_success, sparring_team = [], [], [], []
         learned = self.learned
         t_env = t_inf = t_spar = 0.0
         for t in range(cfg.rollout_steps):
@@ -202,6 +232,9 @@ class Trainer:
                 with torch.inference_mode():
                     fin = self.agents.act(final, new_states, torch.zeros(n))
                 mask = torch.as_tensor(done, dtype=torch.float32)
+                if len(self.sparring):
+                    team_total = sum(returns[a] for a in TEAM)
+                    sparring_team += team_total[done & ~learned].tolist()
                 for a in self.agents.agents:
                     rew[a] = rew[a] + cfg.gamma * fin[a].value * mask
                     counted = done & learned if a == TARGET else done
@@ -245,6 +278,7 @@ class Trainer:
             stats["charts/team_return"] = float(sum(np.mean(done_returns[a]) for a in team))
         if sparring_success:
             stats["charts/success_rate_sparring"] = float(np.mean(sparring_success))
+            stats["charts/team_return_sparring"] = float(np.mean(sparring_team))
         return stats
 
     def _sparring_actions(self, target_actions: np.ndarray, t: int) -> np.ndarray:
@@ -331,6 +365,7 @@ class Trainer:
                 stats["perf/rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
                 stats["charts/update"] = self.update
                 history.append(stats)
+                self._keep_best(stats)
                 self.logger.log(self.env_steps, stats)
                 if self.update % cfg.checkpoint_every == 0:
                     self.checkpoint()

@@ -2,8 +2,9 @@
 
 Each update: collect ``rollout_steps`` decisions in ``num_envs`` worlds (inference batched
 per robot, the team exchanging predictions at each step), then run each robot's own PPO
-update on its own data with its own Adam (side by side in threads: ``parallel_updates``). Updates end on episode boundaries, which is where
-checkpoints are written, so a resumed run continues exactly as an uninterrupted one.
+update on its own data with its own Adam (side by side in threads: ``parallel_updates``).
+Updates end on episode boundaries, which is where checkpoints are written, so a resumed run
+continues exactly as an uninterrupted one.
 """
 
 from __future__ import annotations

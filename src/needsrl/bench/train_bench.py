@@ -199,9 +199,7 @@ def plot_curve(rows: list[dict], path: Path) -> Path:
         xlabel="env-steps (millions)", ylabel="success rate (training episodes)", ylim=(0, 1.05)
     )
     ax1.legend()
-    ax2.plot(
-        steps, [r.get("charts/team_return", np.nan) for r in rows], label="team vs learning target"
-    )
+    ax2.plot(steps, [r.get("charts/team_return", np.nan) for r in rows], label="team, all worlds")
     if any("charts/team_return_sparring" in r for r in rows):
         sparring = [r.get("charts/team_return_sparring", np.nan) for r in rows]
         ax2.plot(steps, sparring, label="team vs sparring target", alpha=0.7)

@@ -123,21 +123,28 @@ class Trainer:
         }
 
     # --- checkpoints --------------------------------------------------------------------
-    def _counters(self) -> dict[str, Any]:
-        return {"update": self.update, "env_steps": self.env_steps, "elapsed": self.elapsed}
+    def _networks_payload(self) -> dict[str, Any]:
+        """What every checkpoint holds: version, config, networks and counters."""
+        return {
+            "version": needsrl.__version__,
+            "config": to_dict(self.cfg),
+            "networks": self.agents.state_dict(),
+            "counters": {
+                "update": self.update,
+                "env_steps": self.env_steps,
+                "elapsed": self.elapsed,
+            },
+        }
 
     def checkpoint(self) -> None:
         save_checkpoint(
             self.out / "checkpoint.pt",
             {
-                "version": needsrl.__version__,
-                "config": to_dict(self.cfg),
-                "networks": self.agents.state_dict(),
+                **self._networks_payload(),
                 "optimizers": {a: o.state_dict() for a, o in self.optimizers.items()},
                 "torch_rng": torch.get_rng_state(),
                 "generator": self.generator.get_state(),
                 "episode_starts": self.env.episode_starts(),
-                "counters": self._counters(),
                 "best": {"recent": self.recent_sparring, "score": self.best_score},
             },
         )
@@ -157,15 +164,9 @@ class Trainer:
         score = float(np.mean(recent))
         if len(recent) == size and score > self.best_score:
             self.best_score = score
-            save_checkpoint(
-                self.out / "best.pt",
-                {
-                    "version": needsrl.__version__,
-                    "config": to_dict(self.cfg),
-                    "networks": self.agents.state_dict(),
-                    "counters": {**self._counters(), "best_score": score},
-                },
-            )
+            payload = self._networks_payload()
+            payload["counters"]["best_score"] = score
+            save_checkpoint(self.out / "best.pt", payload)
 
     def _resume(self) -> None:
         data = load_checkpoint(self.out / "checkpoint.pt")

@@ -388,6 +388,10 @@ def test_best_checkpoint_keeps_the_peak_of_the_sparring_return(tmp_path):
     assert result["update"] == best["counters"]["update"]
     with pytest.raises(ValueError, match="checkpoint"):
         load_run(tmp_path, "evasive", checkpoint="latest")
+    (tmp_path / "best.pt").rename(tmp_path / "kept.pt")
+    with pytest.raises(ValueError, match="best_window"):
+        load_run(tmp_path, "evasive", checkpoint="best")
+    (tmp_path / "kept.pt").rename(tmp_path / "best.pt")
     # The window and the best score survive a resume.
     resumed = Trainer(cfg, tmp_path, resume=True)
     assert resumed.best_score == pytest.approx(max(windows))

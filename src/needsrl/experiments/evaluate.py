@@ -76,6 +76,12 @@ def load_run(
     if checkpoint not in CHECKPOINTS:
         raise ValueError(f"checkpoint: got {checkpoint!r}; allowed: one of {sorted(CHECKPOINTS)}")
     cfg = load_yaml(TrainConfig, run / "config.yaml")
+    if checkpoint == "best" and not (run / CHECKPOINTS["best"]).is_file():
+        raise ValueError(
+            f"{run / CHECKPOINTS['best']}: no best checkpoint; a run keeps one only with "
+            f"sparring worlds and best_window > 0 (this run: {cfg.sparring_worlds} sparring "
+            f"worlds, best_window {cfg.best_window}); use --checkpoint last"
+        )
     ckpt = load_checkpoint(run / CHECKPOINTS[checkpoint])
     allowed = ("self", *sorted(POLICIES))
     if target not in allowed:

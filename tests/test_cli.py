@@ -58,3 +58,17 @@ def test_bad_input_gives_one_clear_line(tmp_path, capsys):
     assert main(["render", "--out", str(tmp_path), "uav.obs_range=-1"]) == 2
     assert "uav.obs_range" in capsys.readouterr().err
     assert main(["evaluate", str(tmp_path / "missing")]) == 2
+
+
+def test_a_bug_keeps_its_traceback(monkeypatch):
+    """Only the project's InputError becomes one line; a ValueError from a bug propagates."""
+    import pytest
+
+    from needsrl.cli import main as cli
+
+    def broken(args):
+        raise ValueError("an internal bug, not bad input")
+
+    monkeypatch.setattr(cli, "cmd_evaluate", broken)
+    with pytest.raises(ValueError, match="internal bug"):
+        main(["evaluate", "anything"])

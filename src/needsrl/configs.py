@@ -41,10 +41,18 @@ def safe_load(text: str) -> Any:
     return yaml.load(text, Loader=_SafeLoader)  # noqa: S506 - _SafeLoader is a SafeLoader
 
 
+class InputError(ValueError):
+    """A bad config value, file, argument or action, named with what is allowed.
+
+    The CLI prints these as one line; any other exception is a bug and keeps its traceback.
+    A ``ValueError`` subclass, so ``except ValueError`` in user code still catches it.
+    """
+
+
 def check(condition: bool, field: str, allowed: str, value: Any) -> None:
-    """Raise ``ValueError`` naming ``field``, the value given and what is allowed."""
+    """Raise :class:`InputError` naming ``field``, the value given and what is allowed."""
     if not condition:
-        raise ValueError(f"{field}: got {value!r}; allowed: {allowed}")
+        raise InputError(f"{field}: got {value!r}; allowed: {allowed}")
 
 
 def check_range(field: str, value: Any, name: str = "range") -> None:
@@ -88,9 +96,9 @@ def _coerce(annotation: Any, value: Any, field: str) -> Any:
         for a in non_none:
             try:
                 return _coerce(a, value, field)
-            except (ValueError, TypeError) as err:
+            except (InputError, TypeError) as err:
                 last_error = err
-        raise ValueError(str(last_error))
+        raise InputError(str(last_error))
     if origin is tuple:
         check(isinstance(value, (list, tuple)), field, f"a list for {annotation}", value)
         if len(args) == 2 and args[1] is Ellipsis:
@@ -125,7 +133,7 @@ def from_dict(cls: type[C], data: dict[str, Any], prefix: str = "") -> C:
     names = {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
     unknown = sorted(set(data) - names)
     if unknown:
-        raise ValueError(
+        raise InputError(
             f"{prefix}{unknown[0]}: unknown field of {cls.__name__}; allowed: {sorted(names)}"
         )
     kwargs = {k: _coerce(hints[k], v, f"{prefix}{k}") for k, v in data.items()}
@@ -140,12 +148,12 @@ def apply_overrides(config: C, overrides: dict[str, Any]) -> C:
         parts = key.split(".")
         for part in parts[:-1]:
             if not isinstance(node.get(part), dict):
-                raise ValueError(
+                raise InputError(
                     f"{key}: {part!r} is not a nested config of {type(config).__name__}"
                 )
             node = node[part]
         if parts[-1] not in node:
-            raise ValueError(
+            raise InputError(
                 f"{key}: unknown field of {type(config).__name__}; allowed: {sorted(node)}"
             )
         node[parts[-1]] = to_dict(value) if dataclasses.is_dataclass(value) else value
@@ -157,7 +165,7 @@ def parse_cli_overrides(items: list[str]) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for item in items:
         if "=" not in item:
-            raise ValueError(f"override {item!r}: expected key=value")
+            raise InputError(f"override {item!r}: expected key=value")
         key, raw = item.split("=", 1)
         out[key.strip()] = safe_load(raw)
     return out
@@ -169,13 +177,13 @@ def load_yaml(cls: type[C], path: str | Path) -> C:
     try:
         data = safe_load(path.read_text()) or {}
     except (OSError, yaml.YAMLError) as err:
-        raise ValueError(f"{path}: cannot read config: {err}") from err
+        raise InputError(f"{path}: cannot read config: {err}") from err
     if not isinstance(data, dict):
-        raise ValueError(f"{path}: expected a mapping of config fields, got {type(data).__name__}")
+        raise InputError(f"{path}: expected a mapping of config fields, got {type(data).__name__}")
     try:
         return from_dict(cls, data)
-    except ValueError as err:
-        raise ValueError(f"{path}: {err}") from err
+    except InputError as err:
+        raise InputError(f"{path}: {err}") from err
 
 
 def save_yaml(config: Any, path: str | Path) -> None:

@@ -7,7 +7,7 @@ import json
 import sys
 from pathlib import Path
 
-from needsrl.configs import apply_overrides, load_yaml, parse_cli_overrides
+from needsrl.configs import InputError, apply_overrides, load_yaml, parse_cli_overrides
 from needsrl.world.config import EnvConfig
 
 
@@ -82,10 +82,10 @@ def cmd_train(args: argparse.Namespace) -> int:
             cfg = load_yaml(TrainConfig, args.config)
     else:
         if args.out is None:
-            raise ValueError("--out: required for a new run (or --resume RUN_DIR)")
+            raise InputError("--out: required for a new run (or --resume RUN_DIR)")
         out = args.out
         if (out / "checkpoint.pt").exists():
-            raise ValueError(
+            raise InputError(
                 f"--out: {out} already holds a run; use --resume {out} or a new folder"
             )
         cfg = load_yaml(TrainConfig, args.config) if args.config else TrainConfig()
@@ -200,7 +200,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except ValueError as err:  # configuration and input errors: one clear line, no traceback
+    except InputError as err:  # configuration and input errors: one clear line, no traceback
         print(f"needsrl {args.command}: error: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

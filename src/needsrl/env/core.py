@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from needsrl.configs import InputError
 from needsrl.env import spaces as S
 from needsrl.env.needs_step import NeedsModel
 from needsrl.policies import Policy, make_policy, reset_policy
@@ -163,7 +164,7 @@ class TrackingCore:
             for b, policy in enumerate(self.policies):
                 a = np.asarray(policy(self.world_state(b), TARGET), dtype=np.float64)
                 if a.shape != (2,) or not np.isfinite(a).all():
-                    raise ValueError(f"target_policy returned {a!r}; expected 2 finite numbers")
+                    raise InputError(f"target_policy returned {a!r}; expected 2 finite numbers")
                 actions[b, iT] = np.clip(a, -1.0, 1.0)
         self.last_action = actions
         velocity = actions * self.max_speed
@@ -326,14 +327,14 @@ def check_actions(actions: dict[str, Any], agents: list[str], num_envs: int) -> 
     out = np.zeros((num_envs, 3, 2))
     for agent in agents:
         if agent not in actions:
-            raise ValueError(f"actions: no action for live agent {agent!r}")
+            raise InputError(f"actions: no action for live agent {agent!r}")
         a = np.asarray(actions[agent], dtype=np.float64)
         if a.size != 2 * num_envs:
-            raise ValueError(
+            raise InputError(
                 f"actions[{agent!r}]: expected {num_envs} x 2 numbers (vx, vy), got shape {a.shape}"
             )
         a = a.reshape(num_envs, 2)
         if not np.isfinite(a).all():
-            raise ValueError(f"actions[{agent!r}]: NaN or inf in {a.tolist()}; allowed: finite")
+            raise InputError(f"actions[{agent!r}]: NaN or inf in {a.tolist()}; allowed: finite")
         out[:, ROBOTS.index(agent)] = a
     return out

@@ -15,6 +15,7 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
+from needsrl.configs import InputError
 from needsrl.env import spaces as S
 from needsrl.env.core import Batch, TrackingCore, check_actions
 from needsrl.policies import Policy
@@ -35,7 +36,7 @@ class TrackingEnv(ParallelEnv):
     ) -> None:
         self.config = config = config or EnvConfig()
         if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode: got {render_mode!r}; allowed: None or 'rgb_array'")
+            raise InputError(f"render_mode: got {render_mode!r}; allowed: None or 'rgb_array'")
         self.render_mode = render_mode
         self.core = TrackingCore(config, 1, target_policy)
         self.possible_agents = list(self.core.agents)

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces
 
-from needsrl.configs import from_dict, to_dict
+from needsrl.configs import InputError, from_dict, to_dict
 from needsrl.env import spaces as S
 from needsrl.env.core import TrackingCore, acting_robots, check_actions, make_sensors
 from needsrl.policies import Policy
@@ -91,9 +91,9 @@ class VectorTrackingEnv:
     ) -> None:
         self.config = config = config or EnvConfig()
         if not isinstance(num_envs, int) or num_envs < 1:
-            raise ValueError(f"num_envs: got {num_envs!r}; allowed: an integer >= 1")
+            raise InputError(f"num_envs: got {num_envs!r}; allowed: an integer >= 1")
         if not isinstance(workers, int) or not 0 <= workers <= num_envs:
-            raise ValueError(f"workers: got {workers!r}; allowed: 0 (in-process) to num_envs")
+            raise InputError(f"workers: got {workers!r}; allowed: 0 (in-process) to num_envs")
         self.num_envs, self.workers = num_envs, workers
         self._core: TrackingCore | None = None
         self._conns: list[Any] = []
@@ -164,7 +164,7 @@ class VectorTrackingEnv:
         if self._core is None:
             raise NotImplementedError("replay needs the in-process vector env (workers=0)")
         if len(states) != self.num_envs:
-            raise ValueError(f"states: got {len(states)} worlds; this env has {self.num_envs}")
+            raise InputError(f"states: got {len(states)} worlds; this env has {self.num_envs}")
         for b, state in enumerate(states):
             self._core.replay_episode_start(b, state)
         batch = self._core.observe()

@@ -13,7 +13,7 @@ import numpy as np
 import torch
 
 from needsrl.agents.runtime import NeedsAgents, to_torch
-from needsrl.configs import load_yaml
+from needsrl.configs import InputError, load_yaml
 from needsrl.env.vector import VectorTrackingEnv
 from needsrl.policies import POLICIES, make_policy, reset_policy
 from needsrl.training.checkpoint import load_checkpoint, load_network
@@ -74,10 +74,10 @@ def load_run(
     ``checkpoint``: a name in :data:`CHECKPOINTS`."""
     run = Path(run)
     if checkpoint not in CHECKPOINTS:
-        raise ValueError(f"checkpoint: got {checkpoint!r}; allowed: one of {sorted(CHECKPOINTS)}")
+        raise InputError(f"checkpoint: got {checkpoint!r}; allowed: one of {sorted(CHECKPOINTS)}")
     cfg = load_yaml(TrainConfig, run / "config.yaml")
     if checkpoint == "best" and not (run / CHECKPOINTS["best"]).is_file():
-        raise ValueError(
+        raise InputError(
             f"{run / CHECKPOINTS['best']}: no best checkpoint; a run keeps one only with "
             f"sparring worlds and best_window > 0 (this run: {cfg.sparring_worlds} sparring "
             f"worlds, best_window {cfg.best_window}); use --checkpoint last"
@@ -85,7 +85,7 @@ def load_run(
     ckpt = load_checkpoint(run / CHECKPOINTS[checkpoint])
     allowed = ("self", *sorted(POLICIES))
     if target not in allowed:
-        raise ValueError(f"target: got {target!r}; allowed: one of {allowed}")
+        raise InputError(f"target: got {target!r}; allowed: one of {allowed}")
     if target != "self":
         return cfg, ckpt, target
     return cfg, ckpt, cfg.target if cfg.target not in ("learn", "frozen") else None

@@ -13,6 +13,7 @@ from typing import Protocol
 
 import numpy as np
 
+from needsrl.configs import InputError
 from needsrl.policies.planning import CostField, Lookahead, best_heading
 from needsrl.world.config import TARGET, TEAM, UAV
 from needsrl.world.geometry import segment_hits_box
@@ -136,7 +137,7 @@ class ToDestination:
 
     def __call__(self, state: WorldState, agent: str) -> np.ndarray:
         if agent != TARGET:
-            raise ValueError(f"to_destination drives {TARGET!r} only, not {agent!r}")
+            raise InputError(f"to_destination drives {TARGET!r} only, not {agent!r}")
         p, goal = state.positions[agent], state.destination
         if float(np.hypot(*(goal - p))) <= self.arrive:
             return np.zeros(2, np.float32)
@@ -171,7 +172,7 @@ class Evasive:
 
     def __call__(self, state: WorldState, agent: str) -> np.ndarray:
         if agent != TARGET:
-            raise ValueError(f"evasive drives {TARGET!r} only, not {agent!r}")
+            raise InputError(f"evasive drives {TARGET!r} only, not {agent!r}")
         p = state.positions[agent]
         field = self.fields.get(state, agent, state.destination)
         pursuers = [
@@ -225,7 +226,7 @@ class GreedyPursuit:
 
     def __call__(self, state: WorldState, agent: str) -> np.ndarray:
         if agent not in TEAM:
-            raise ValueError(f"greedy_pursuit drives team robots {TEAM}, not {agent!r}")
+            raise InputError(f"greedy_pursuit drives team robots {TEAM}, not {agent!r}")
         robot = state.config.robot(agent)
         goal = state.positions[TARGET]
         delta = goal - state.positions[agent]
@@ -253,7 +254,7 @@ def make_policy(policy: str | Policy) -> Policy:
     if callable(policy):
         return policy
     if policy not in POLICIES:
-        raise ValueError(
+        raise InputError(
             f"policy: got {policy!r}; allowed: one of {sorted(POLICIES)} or a callable"
         )
     return POLICIES[policy]()

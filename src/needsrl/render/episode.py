@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 from PIL import Image
 
+from needsrl.configs import InputError
 from needsrl.env.tracking import TrackingEnv
 from needsrl.policies import Policy, make_policy, reset_policy
 from needsrl.world.config import ROBOTS, TARGET, TEAM, EnvConfig
@@ -70,9 +71,9 @@ def run_episode(
     given), reset with ``np.random.default_rng(seed + k)`` for robot index ``k``.
     """
     if env.render_mode != "rgb_array":
-        raise ValueError(f"env.render_mode: got {env.render_mode!r}; allowed: 'rgb_array'")
+        raise InputError(f"env.render_mode: got {env.render_mode!r}; allowed: 'rgb_array'")
     if tuple(env.possible_agents) != ROBOTS:
-        raise ValueError(
+        raise InputError(
             f"env.possible_agents: got {env.possible_agents}; allowed: {list(ROBOTS)} "
             "(build the env without target_policy so that this function drives the target)"
         )
@@ -122,7 +123,7 @@ def write_gif(frames: Sequence[np.ndarray], path: str | Path, fps: float = 10) -
     ``draw_frame`` never are identical (their progress bar grows each step).
     """
     if not frames:
-        raise ValueError("frames: got an empty sequence; allowed: at least one frame")
+        raise InputError("frames: got an empty sequence; allowed: at least one frame")
     images = [Image.fromarray(np.asarray(f, dtype=np.uint8)) for f in frames]
     path = Path(path)
     images[0].save(
@@ -157,7 +158,7 @@ def write_mp4(frames: Sequence[np.ndarray], path: str | Path, fps: float = 10) -
     """
     _require_ffmpeg()
     if not frames:
-        raise ValueError("frames: got an empty sequence; allowed: at least one frame")
+        raise InputError("frames: got an empty sequence; allowed: at least one frame")
     from matplotlib.animation import FFMpegWriter
     from matplotlib.figure import Figure
 
@@ -259,11 +260,11 @@ def render_episodes(
     Returns one summary dict per episode: paths, success, tracked_fraction, returns.
     """
     if fmt not in FORMATS:
-        raise ValueError(f"fmt: got {fmt!r}; allowed: one of {list(FORMATS)}")
+        raise InputError(f"fmt: got {fmt!r}; allowed: one of {list(FORMATS)}")
     if fmt == "mp4":
         _require_ffmpeg()  # fail before playing any episode
     if not isinstance(episodes, int) or episodes < 1:
-        raise ValueError(f"episodes: got {episodes!r}; allowed: an integer >= 1")
+        raise InputError(f"episodes: got {episodes!r}; allowed: an integer >= 1")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     env = TrackingEnv(config or EnvConfig(), render_mode="rgb_array")

@@ -22,7 +22,7 @@ from tqdm import tqdm
 
 import needsrl
 from needsrl.agents.runtime import NeedsAgents, to_torch
-from needsrl.configs import save_yaml, to_dict
+from needsrl.configs import InputError, save_yaml, to_dict
 from needsrl.env.vector import VectorTrackingEnv
 from needsrl.policies import make_policy, reset_policy
 from needsrl.training.checkpoint import load_checkpoint, load_network, save_checkpoint
@@ -84,7 +84,7 @@ class Trainer:
         # Sparring worlds: a scripted target plays there; the target's PPO never sees them.
         n = cfg.num_envs
         if cfg.sparring_worlds and not hasattr(self.env, "world_state"):
-            raise ValueError(
+            raise InputError(
                 "sparring_fraction: a scripted sparring target needs the tracking world's "
                 "state; set it to 0 for this env"
             )
@@ -171,7 +171,7 @@ class Trainer:
     def _resume(self) -> None:
         data = load_checkpoint(self.out / "checkpoint.pt")
         if data.get("version") != needsrl.__version__:
-            raise ValueError(
+            raise InputError(
                 f"{self.out}: checkpoint from needsrl {data.get('version')}, this is "
                 f"{needsrl.__version__}; start a new run"
             )
@@ -179,7 +179,7 @@ class Trainer:
             d for d in config_differences(data["config"], to_dict(self.cfg)) if d not in RESUMABLE
         ]
         if diff:
-            raise ValueError(
+            raise InputError(
                 f"{self.out}: the checkpoint's config differs in {', '.join(diff)}; only "
                 f"{', '.join(RESUMABLE)} may change on resume"
             )

@@ -32,7 +32,7 @@ class RobotConfig:
     """Reward weights (mu, gamma, epsilon) of existence, relatedness, growth (Eqs. 6-7)."""
 
     def validate(self, name: str) -> None:
-        """Raise ValueError naming ``name.field`` for a bad value."""
+        """Raise InputError naming ``name.field`` for a bad value."""
         for f in ("max_speed", "obs_range", "radius", "map_cell"):
             v = getattr(self, f)
             check(isinstance(v, (int, float)) and v > 0, f"{name}.{f}", "a number > 0", v)

@@ -8,6 +8,7 @@ from functools import cached_property
 
 import numpy as np
 
+from needsrl.configs import InputError
 from needsrl.world.config import EnvConfig
 from needsrl.world.geometry import point_box_distance, wall_distance
 
@@ -113,7 +114,7 @@ def sample_free_point(
     """A point with at least ``clearance`` to walls and all obstacles.
 
     With ``centre`` and ``distance``, the point lies in that annulus around ``centre``.
-    Raises ``RuntimeError`` when no point is found (an over-full layout).
+    Raises :class:`InputError` when no point is found (an over-full layout).
     """
     half = layout.half - clearance
     batch = 64
@@ -127,7 +128,7 @@ def sample_free_point(
         ok = layout.clearance(pts) >= clearance
         if ok.any():
             return pts[np.argmax(ok)]
-    raise RuntimeError(
+    raise InputError(
         f"no free point with clearance {clearance} m found in {tries} tries; "
         "use fewer or smaller obstacles"
     )

@@ -89,3 +89,35 @@ def test_exponent_floats_are_numbers_and_unsafe_tags_are_refused(tmp_path):
     path.write_text("seed: !!python/object/apply:os.getcwd []\n")
     with pytest.raises(ValueError, match="train.yaml: cannot read config"):
         load_yaml(TrainConfig, path)
+
+
+@pytest.mark.parametrize(
+    ("build", "field"),
+    [
+        (lambda: EnvConfig(arena_size=float("inf")), "arena_size"),
+        (lambda: make_env(**{"uav.max_speed": float("inf")}), "uav.max_speed"),
+        (lambda: make_env(**{"ugv.obs_range": float("inf")}), "ugv.obs_range"),
+        (lambda: make_env(**{"target.need_weights": (1.0, float("inf"), 1.0)}), "need_weights"),
+        (lambda: make_env(share_floor=float("inf")), "share_floor"),
+        (lambda: make_env(goal_scale=float("nan")), "goal_scale"),
+    ],
+)
+def test_non_finite_numbers_are_refused_by_name(build, field):
+    with pytest.raises(ValueError, match=f"{field}.*finite"):
+        build()
+
+
+@pytest.mark.parametrize(
+    ("overrides", "field"),
+    [
+        ({"actor_lr": float("inf")}, "actor_lr"),
+        ({"ent_coef": float("inf")}, "ent_coef"),
+        ({"agent": {"init_log_std": float("nan")}}, "agent.init_log_std"),
+    ],
+)
+def test_non_finite_training_settings_are_refused(overrides, field):
+    from needsrl.configs import from_dict
+    from needsrl.training.config import TrainConfig
+
+    with pytest.raises(ValueError, match=f"{field}.*finite"):
+        from_dict(TrainConfig, overrides)

@@ -7,6 +7,7 @@ only build and rebuild them, so validation always runs on the final values.
 from __future__ import annotations
 
 import dataclasses
+import math
 import re
 import types
 import typing
@@ -53,6 +54,30 @@ def check(condition: bool, field: str, allowed: str, value: Any) -> None:
     """Raise :class:`InputError` naming ``field``, the value given and what is allowed."""
     if not condition:
         raise InputError(f"{field}: got {value!r}; allowed: {allowed}")
+
+
+def check_finite(config: Any, prefix: str = "") -> None:
+    """Refuse NaN and infinity in every number of a config's own fields (not nested configs).
+
+    Limits such as ``x > 0`` let ``inf`` through, and an infinite speed or weight turns the
+    observations into NaN several calls later, where nothing names the field.
+    """
+
+    def numbers(v: Any) -> list[float]:
+        if isinstance(v, bool):
+            return []
+        if isinstance(v, (int, float)):
+            return [v]
+        if isinstance(v, (tuple, list)):
+            return [x for item in v for x in numbers(item)]
+        return []
+
+    for f in dataclasses.fields(config):
+        value = getattr(config, f.name)
+        if dataclasses.is_dataclass(value):
+            continue
+        if not all(math.isfinite(x) for x in numbers(value)):
+            raise InputError(f"{prefix}{f.name}: got {value!r}; allowed: finite numbers")
 
 
 def check_range(field: str, value: Any, name: str = "range") -> None:

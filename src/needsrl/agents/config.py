@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from needsrl.configs import check
+from needsrl.configs import check, check_finite
 
 NEEDS_MODES = ("all", "own", "others", "none", "fixed_own", "fixed_others")
 
@@ -37,6 +37,7 @@ class AgentConfig:
     """Stop the policy gradient at the predicted needs: predictors learn from L^N alone."""
 
     def __post_init__(self) -> None:
+        check_finite(self, "agent.")
         check(
             self.needs_mode in NEEDS_MODES,
             "agent.needs_mode",

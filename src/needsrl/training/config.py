@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from needsrl.agents.config import AgentConfig
-from needsrl.configs import check
+from needsrl.configs import check, check_finite
 from needsrl.policies import POLICIES
 from needsrl.world.config import EnvConfig
 
@@ -74,6 +74,7 @@ class TrainConfig:
     target over the last this many updates peaked (0: off; needs sparring worlds)."""
 
     def __post_init__(self) -> None:
+        check_finite(self)
         allowed = ("learn", "frozen", *sorted(POLICIES))
         check(self.target in allowed, "target", f"one of {allowed}", self.target)
         check(

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from needsrl.configs import check, check_range
+from needsrl.configs import check, check_finite, check_range
 
 UAV, UGV, TARGET = "uav_0", "ugv_0", "target_0"
 ROBOTS = (UAV, UGV, TARGET)
@@ -33,6 +33,7 @@ class RobotConfig:
 
     def validate(self, name: str) -> None:
         """Raise InputError naming ``name.field`` for a bad value."""
+        check_finite(self, f"{name}.")
         for f in ("max_speed", "obs_range", "radius", "map_cell"):
             v = getattr(self, f)
             check(isinstance(v, (int, float)) and v > 0, f"{name}.{f}", "a number > 0", v)
@@ -128,6 +129,7 @@ class EnvConfig:
     """The target R_T."""
 
     def __post_init__(self) -> None:
+        check_finite(self)
         check(self.arena_size >= 10, "arena_size", "a number >= 10 (metres)", self.arena_size)
         check(
             isinstance(self.n_obstacles, int) and self.n_obstacles >= 0,

@@ -1,4 +1,4 @@
-"""``needsrl bench env``: env-steps/s of the tracking world, bare Bullet, and MPE simple_tag.
+"""``needsrl bench env``: env-steps/s of the tracking world, bare Bullet, and MPE simple_tag_v4.
 
 Every figure is measured in this one process, on the real code path, with actions drawn
 before the clock starts (so action sampling is not timed). Episodes are the default 100
@@ -8,13 +8,17 @@ steps and resets are timed with them, except for the bare-physics figure, which 
 
 from __future__ import annotations
 
+import importlib
+import importlib.metadata
 import os
 import platform
 import time
 from dataclasses import dataclass
+from types import ModuleType
 
 import numpy as np
 
+from needsrl.configs import InputError
 from needsrl.env.core import TrackingCore
 from needsrl.env.tracking import TrackingEnv
 from needsrl.world.config import EnvConfig
@@ -87,13 +91,27 @@ def bench_bare_physics(config: EnvConfig, seconds: float, seed: int = 0) -> Rate
     return Rate("bare Bullet stepping, same world", steps, elapsed)
 
 
-def bench_simple_tag(seconds: float, seed: int = 0) -> Rate | None:
-    """PettingZoo MPE ``simple_tag_v3`` (package ``mpe2``), default settings, 100 cycles."""
+SIMPLE_TAG = "simple_tag_v4"
+"""The MPE yardstick's module in mpe2 1.2 (the bench extra pins mpe2>=1.2,<2): mpe2 1.2
+replaced 1.0's simple_tag_v3 with it, and the benchmark silently lost its yardstick."""
+
+
+def simple_tag_module() -> ModuleType:
+    """``mpe2.simple_tag_v4``; InputError saying to install the bench extra when missing."""
     try:
-        from mpe2 import simple_tag_v3
-    except ImportError:
-        return None
-    env = simple_tag_v3.parallel_env(max_cycles=100)
+        return importlib.import_module(f"mpe2.{SIMPLE_TAG}")
+    except ImportError as err:
+        raise InputError(
+            f"mpe2.{SIMPLE_TAG}, the benchmark's MPE yardstick: cannot import it ({err}); "
+            "allowed: install the bench extra, pip install -e '.[bench]' (mpe2>=1.2,<2)"
+        ) from err
+
+
+def bench_simple_tag(seconds: float, seed: int = 0) -> Rate:
+    """PettingZoo MPE ``simple_tag_v4`` (package ``mpe2``), default settings, 100 cycles."""
+    module = simple_tag_module()
+    version = importlib.metadata.version("mpe2")
+    env = module.parallel_env(max_cycles=100)
     env.reset(seed=seed)
     rng = np.random.default_rng(seed)
     agents = list(env.possible_agents)
@@ -106,7 +124,7 @@ def bench_simple_tag(seconds: float, seed: int = 0) -> Rate | None:
         steps += 100
     elapsed = time.perf_counter() - t0
     env.close()
-    return Rate("MPE simple_tag_v3 (mpe2, 4 agents)", steps, elapsed)
+    return Rate(f"MPE {SIMPLE_TAG} (mpe2 {version}, 4 agents)", steps, elapsed)
 
 
 def machine() -> str:
@@ -123,15 +141,14 @@ def machine() -> str:
 def run(seconds: float = 8.0, num_envs: int = 16, seed: int = 0) -> str:
     """Run every measurement and return a Markdown report."""
     config = EnvConfig()
+    simple_tag_module()  # a missing yardstick fails before the other measurements
     rates = [
         bench_single_env(config, seconds, seed),
         bench_vector_env(config, num_envs, seconds, seed),
         bench_bare_physics(config, seconds, seed),
+        bench_simple_tag(seconds, seed),
     ]
-    tag = bench_simple_tag(seconds, seed)
-    if tag is not None:
-        rates.append(tag)
-    single, vector, physics = rates[:3]
+    single, vector, physics, tag = rates
     lines = [
         f"Machine: {machine()}",
         "",
@@ -140,11 +157,10 @@ def run(seconds: float = 8.0, num_envs: int = 16, seed: int = 0) -> str:
     ]
     lines += [f"| {r.name} | {r.steps} | {r.seconds:.2f} | {r.per_second:,.0f} |" for r in rates]
     lines.append("")
-    if tag is not None:
-        lines.append(
-            f"- vector env / simple_tag_v3: {vector.per_second / tag.per_second:.2f}x; "
-            f"single env / simple_tag_v3: {single.per_second / tag.per_second:.2f}x"
-        )
+    lines.append(
+        f"- vector env / {SIMPLE_TAG}: {vector.per_second / tag.per_second:.2f}x; "
+        f"single env / {SIMPLE_TAG}: {single.per_second / tag.per_second:.2f}x"
+    )
     lines.append(
         f"- bare physics / single env: {physics.per_second / single.per_second:.2f}x "
         f"(Bullet is {single.per_second / physics.per_second:.0%} of a single env's step time)"
@@ -154,6 +170,4 @@ def run(seconds: float = 8.0, num_envs: int = 16, seed: int = 0) -> str:
     lines.append(
         f"- goal >= {goal:,} env-steps/s in one process: {'met' if best >= goal else 'NOT met'}"
     )
-    if tag is None:
-        lines.append("- simple_tag_v3 skipped: install the bench extra (`pip install mpe2`)")
     return "\n".join(lines)

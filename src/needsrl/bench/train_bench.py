@@ -91,12 +91,8 @@ def run_train_bench(updates: int = 8) -> str:
     lat = latency(cfg)
     # This machine's speed drifts between sessions (up to 2.5x); a fixed workload measured
     # in the same run lets figures from different runs be compared.
-    tag = bench_simple_tag(5.0)
-    yardstick = (
-        f"{tag.name} in the same run: {tag.per_second:,.0f} env-steps/s"
-        if tag is not None
-        else "simple_tag_v3 yardstick skipped: install the bench extra (`pip install mpe2`)"
-    )
+    tag = bench_simple_tag(5.0)  # InputError (install the bench extra) when mpe2 is missing
+    yardstick = f"{tag.name} in the same run: {tag.per_second:,.0f} env-steps/s"
     lines = [
         f"Machine: {machine()}; torch {torch.__version__}, {cfg.torch_threads} threads",
         "",

@@ -136,18 +136,46 @@ class TrackingCore:
         self.reset(index)
 
     def _spawn(self, b: int, layout: Layout, rng: np.random.Generator) -> None:
+        """Start poses and destination of world ``b``; InputError when none is found.
+
+        Rejection sampling. EnvConfig refuses ranges that rarely succeed (at least 5% of
+        draws start the UGV and the target apart, and a destination arena_size / 2 away
+        exists from every start), so only a crowded layout runs out of the tries.
+        """
         cfg = self.config
         margin = cfg.ugv.radius + cfg.collision_distance
-        for _ in range(100):
+        tries = 1000  # 100 used to fall through silently with overlapping starts
+        blocked: InputError | None = None
+        for _ in range(tries):
             uav = sample_free_point(layout, rng, margin)
-            ugv = sample_free_point(layout, rng, margin, uav, cfg.team_spawn_distance)
-            target = sample_free_point(layout, rng, margin, uav, cfg.target_spawn_distance)
+            try:  # the UGV's ring first, then the target's (the order of the draws)
+                ugv, target = (
+                    sample_free_point(layout, rng, margin, uav, getattr(cfg, f), field=f)
+                    for f in ("team_spawn_distance", "target_spawn_distance")
+                )
+            except InputError as err:
+                blocked = err
+                continue  # this UAV start's rings are blocked: try another start
             if math.hypot(*(target - ugv)) >= 2 * margin:
                 break
-        for _ in range(100):
+        else:
+            raise InputError(
+                "team_spawn_distance / target_spawn_distance: no start in "
+                f"{tries} tries puts the UGV and the target in free space "
+                f"{2 * margin:g} m (2 * (ugv.radius + collision_distance)) apart; allowed: "
+                "wider spawn ranges, or a layout / n_obstacles with more free space"
+            ) from blocked
+        for _ in range(tries):
             dest = sample_free_point(layout, rng, margin)
             if math.hypot(*(dest - target)) >= cfg.destination_min_distance:
                 break
+        else:
+            raise InputError(
+                f"destination_min_distance: got {cfg.destination_min_distance!r}, but no free "
+                f"point that far from the target's start {np.round(target, 2).tolist()} was "
+                f"found in {tries} tries; allowed: a smaller distance, or a layout / "
+                "n_obstacles with free space that far apart"
+            )
         self.pos[b] = np.stack([uav, ugv, target])
         self.z[b] = [cfg.flight_altitude, cfg.ugv.radius, cfg.target.radius]
         self.heading[b] = [0.0, *rng.uniform(-np.pi, np.pi, size=2)]
@@ -325,13 +353,16 @@ class TrackingCore:
 def check_actions(actions: dict[str, Any], agents: list[str], num_envs: int) -> np.ndarray:
     """Per-agent actions ``[B, 2]`` (or ``[2]`` when B = 1) -> ``[B, 3, 2]``, validated."""
     out = np.zeros((num_envs, 3, 2))
+    # Exact shapes only: reshaping any 2N numbers took a transposed (2, N) array silently.
+    allowed = f"({num_envs}, 2)" + (" or (2,)" if num_envs == 1 else "")
     for agent in agents:
         if agent not in actions:
             raise InputError(f"actions: no action for live agent {agent!r}")
         a = np.asarray(actions[agent], dtype=np.float64)
-        if a.size != 2 * num_envs:
+        if a.shape != (num_envs, 2) and not (num_envs == 1 and a.shape == (2,)):
             raise InputError(
-                f"actions[{agent!r}]: expected {num_envs} x 2 numbers (vx, vy), got shape {a.shape}"
+                f"actions[{agent!r}]: got shape {a.shape}; allowed: shape {allowed}, "
+                "one (vx, vy) row per world"
             )
         a = a.reshape(num_envs, 2)
         if not np.isfinite(a).all():

@@ -12,6 +12,7 @@ belong to the step that ended the old one (use them to bootstrap a truncated epi
 from __future__ import annotations
 
 import multiprocessing as mp
+import weakref
 from dataclasses import dataclass
 from typing import Any
 
@@ -26,6 +27,65 @@ from needsrl.world.config import TARGET, UAV, UGV, EnvConfig
 from needsrl.world.state import WorldState
 
 Nested = dict[str, dict[str, np.ndarray]]
+
+MAX_WORLDS_PER_PROCESS = 1000
+"""Worlds one process may hold: each has its own Bullet client, and pybullet 3.2.7 connects
+at most 1024 per process (``MAX_PHYSICS_CLIENTS``); 24 stay free for other envs there."""
+WORLD_MB = 28
+"""Resident memory of one world in MB, nearly all of it its Bullet client (measured)."""
+
+
+def _available_mb() -> float | None:
+    """``MemAvailable`` from /proc/meminfo in MB; None without /proc (not Linux)."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) / 1024
+    except OSError:
+        pass
+    return None
+
+
+def check_num_envs(num_envs: int, workers: int) -> None:
+    """Refuse more worlds than Bullet's client table or this machine's memory holds.
+
+    Past either limit the process died without a message (an out-of-memory kill, a
+    failed allocation in Bullet) instead of refusing.
+    """
+    per_process = -(-num_envs // max(workers, 1))
+    if per_process > MAX_WORLDS_PER_PROCESS:
+        raise InputError(
+            f"num_envs: got {num_envs} with workers={workers} ({per_process} worlds in one "
+            f"process); allowed: at most {MAX_WORLDS_PER_PROCESS} worlds per process, as each "
+            "holds a Bullet client and pybullet connects at most 1024 per process; spread "
+            "more over workers=k subprocesses"
+        )
+    available = _available_mb()
+    if available is not None and num_envs * WORLD_MB > available:
+        raise InputError(
+            f"num_envs: got {num_envs} (about {num_envs * WORLD_MB:,} MB); allowed: at most "
+            f"{int(available // WORLD_MB)} on this machine now, as each world's Bullet client "
+            f"holds about {WORLD_MB} MB and {available:,.0f} MB are available"
+        )
+
+
+def _shutdown(conns: list[Any], procs: list[Any]) -> None:
+    """Stop the workers: close(), or the finaliser of an env dropped without it."""
+    for conn in conns:
+        try:
+            conn.send(("close", None))
+        except (BrokenPipeError, OSError):
+            pass
+    for proc in procs:
+        proc.join(timeout=5)
+        if proc.is_alive():
+            proc.terminate()
+            proc.join(timeout=5)
+    for conn in conns:
+        conn.close()
+    conns.clear()
+    procs.clear()
 
 
 @dataclass
@@ -68,6 +128,8 @@ def _worker(conn: Any, config: dict, num_envs: int, target_policy: Any) -> None:
                 break
     except (EOFError, KeyboardInterrupt):
         pass
+    except InputError as err:  # e.g. a start the config cannot meet: the parent raises it
+        conn.send(err)
     finally:
         core.close()
         conn.close()
@@ -94,10 +156,13 @@ class VectorTrackingEnv:
             raise InputError(f"num_envs: got {num_envs!r}; allowed: an integer >= 1")
         if not isinstance(workers, int) or not 0 <= workers <= num_envs:
             raise InputError(f"workers: got {workers!r}; allowed: 0 (in-process) to num_envs")
+        check_num_envs(num_envs, workers)
         self.num_envs, self.workers = num_envs, workers
         self._core: TrackingCore | None = None
         self._conns: list[Any] = []
         self._procs: list[Any] = []
+        # Holds the lists, not self: a dropped env is collected and its workers stopped.
+        self._finalizer = weakref.finalize(self, _shutdown, self._conns, self._procs)
         if workers == 0:
             self._core = TrackingCore(config, num_envs, target_policy)
             agents, sensors = self._core.agents, self._core.sensors
@@ -209,6 +274,10 @@ class VectorTrackingEnv:
                 out.append(conn.recv())
             except (EOFError, OSError) as err:
                 raise self._dead(i) from err
+        # Every reply is read first, so that the pipes stay in step.
+        for item in out:
+            if isinstance(item, InputError):
+                raise item
         return out
 
     def _dead(self, i: int) -> RuntimeError:
@@ -217,18 +286,10 @@ class VectorTrackingEnv:
         return RuntimeError(f"vector env worker {i} exited (exit code {code}); see its stderr")
 
     def close(self) -> None:
+        """Free every world (idempotent); a dropped env's finaliser does the same."""
         if self._core is not None:
             self._core.close()
-        for conn in self._conns:
-            try:
-                conn.send(("close", None))
-            except (BrokenPipeError, OSError):
-                pass
-        for proc in self._procs:
-            proc.join(timeout=5)
-            if proc.is_alive():
-                proc.terminate()
-        self._conns, self._procs = [], []
+        self._finalizer()
 
     def __enter__(self) -> VectorTrackingEnv:
         return self

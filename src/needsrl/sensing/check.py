@@ -13,6 +13,7 @@ import math
 import numpy as np
 import pybullet as p
 
+from needsrl.configs import check
 from needsrl.env.core import TrackingCore
 from needsrl.sensing.maps import FREE, LOW_OBSTACLE, TALL_OBSTACLE, UNKNOWN, MapSensor
 from needsrl.world.config import ROBOTS, EnvConfig
@@ -58,6 +59,14 @@ def map_agreement(config: EnvConfig, layouts: int = 10, poses: int = 20, seed: i
 
     Random layouts from ``seed``; in each, ``poses`` random free poses per robot.
     """
+    # Zero cells would divide by zero below; the CLI passes --layouts and --poses here.
+    for name, value in (("layouts", layouts), ("poses", poses)):
+        check(
+            isinstance(value, int) and not isinstance(value, bool) and value >= 1,
+            f"{name} (--{name})",
+            "an integer >= 1",
+            value,
+        )
     core = TrackingCore(config, 1)
     rng = np.random.default_rng(seed)
     agree = {a: 0 for a in ROBOTS}

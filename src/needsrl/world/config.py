@@ -5,7 +5,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from needsrl.configs import check, check_finite, check_range
+import numpy as np
+
+from needsrl.configs import InputError, check, check_finite, check_range
 
 UAV, UGV, TARGET = "uav_0", "ugv_0", "target_0"
 ROBOTS = (UAV, UGV, TARGET)
@@ -110,11 +112,17 @@ class EnvConfig:
     goal_scale: float = 30.0
     """Distance in metres at which the target's growth need (Eq. 5, resolved) reaches -1."""
     destination_min_distance: float = 15.0
-    """Minimum distance in metres from the target's start to its destination."""
+    """Minimum distance in metres from the target's start to its destination; at most
+    arena_size / 2, which a destination can keep from every start: the free area that far
+    away is smallest for a start at the centre, and even there the arena's four corners
+    remain (16% of a 40 m arena, 5% of a 10 m one, less what obstacles cover)."""
     team_spawn_distance: tuple[float, float] = (1.0, 5.0)
-    """Range of the UGV's start distance from the UAV in metres."""
+    """Range of the UGV's start distance from the UAV in metres. With target_spawn_distance
+    (uniform distances and bearings) it must put the UGV and the target
+    2 * (ugv.radius + collision_distance) apart in at least 5% of draws (default: 94%)."""
     target_spawn_distance: tuple[float, float] = (3.0, 6.0)
-    """Range of the target's start distance from the UAV in metres (inside the UAV's view)."""
+    """Range of the target's start distance from the UAV in metres (inside the UAV's view).
+    The UAV flies above the ground robots, so either range may start at 0."""
     share_floor: float = 0.05
     """Floor added to every weighted deficit before normalising need shares."""
     target_policy: str | None = None
@@ -185,11 +193,12 @@ class EnvConfig:
             f"a maximum within the UAV's view (uav.obs_range={self.uav.obs_range})",
             self.target_spawn_distance,
         )
-        diag = self.arena_size * math.sqrt(2) * 0.8
+        self._check_spawn_ranges()
         check(
-            self.destination_min_distance < diag,
+            self.destination_min_distance <= self.arena_size / 2,
             "destination_min_distance",
-            f"below {diag:.1f} m so that a destination fits in the arena",
+            f"at most arena_size / 2 = {self.arena_size / 2:g} m (the arena's corners lie "
+            "farther than that from every start, even its centre)",
             self.destination_min_distance,
         )
         self._check_obstacles()
@@ -237,6 +246,13 @@ class EnvConfig:
                     f"a height outside the UAV's flight band {band}",
                     ob,
                 )
+            margin = self.ugv.radius + self.collision_distance
+            if max_clearance_bound(self.arena_size, self.layout) < margin:
+                raise InputError(
+                    f"layout: no point of the arena keeps {margin:g} m (ugv.radius + "
+                    "collision_distance) from every wall and obstacle, so no robot can start; "
+                    "allowed: obstacles that leave free space"
+                )
             return
         # The jittered grid gives each obstacle its own cell; the largest side plus the
         # clearance of a ground robot must fit in that cell so that free space stays connected.
@@ -252,6 +268,18 @@ class EnvConfig:
             self.n_obstacles,
         )
 
+    def _check_spawn_ranges(self) -> None:
+        gap = 2 * (self.ugv.radius + self.collision_distance)
+        share = spawn_apart_share(self.team_spawn_distance, self.target_spawn_distance, gap)
+        if share < MIN_APART_SHARE:
+            raise InputError(
+                f"team_spawn_distance / target_spawn_distance: got {self.team_spawn_distance} "
+                f"and {self.target_spawn_distance}, which start the UGV and the target "
+                f"{gap:g} m (2 * (ugv.radius + collision_distance)) apart in {share:.1%} of "
+                f"draws; allowed: ranges that do so in at least {MIN_APART_SHARE:.0%} "
+                "(the defaults (1, 5) and (3, 6): 94%), e.g. a larger maximum of either"
+            )
+
     def robot(self, agent: str) -> RobotConfig:
         """The RobotConfig of an agent id."""
         return {UAV: self.uav, UGV: self.ugv, TARGET: self.target}[agent]
@@ -260,3 +288,52 @@ class EnvConfig:
     def substeps(self) -> int:
         """Bullet steps per decision step."""
         return round(self.decision_dt / self.physics_dt)
+
+
+MIN_APART_SHARE = 0.05
+"""Least share of spawn draws that must start the UGV and target apart: the spawn's 1000
+tries then all fail with probability 0.95 ** 1000 = 5e-23 in open space."""
+
+
+def spawn_apart_share(
+    team: tuple[float, float], target: tuple[float, float], gap: float, k: int = 64
+) -> float:
+    """Share of spawn draws that put the UGV and the target at least ``gap`` apart.
+
+    Both distances from the UAV are uniform in their ranges and the bearings independent
+    and uniform, as in the spawn; the bearing is integrated exactly (law of cosines), the
+    distances on ``k`` midpoints each.
+    """
+
+    def mid(r: tuple[float, float]) -> np.ndarray:
+        return r[0] + (np.arange(k) + 0.5) / k * (r[1] - r[0])
+
+    a, b = np.meshgrid(mid(team), mid(target), indexing="ij")
+    prod = 2 * a * b
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cos_max = (a * a + b * b - gap * gap) / prod  # apart iff cos(bearing gap) <= this
+    apart = np.where(
+        prod > 0, 1 - np.arccos(np.clip(cos_max, -1, 1)) / np.pi, np.maximum(a, b) >= gap
+    )
+    return float(apart.mean())
+
+
+def max_clearance_bound(arena_size: float, obstacles: tuple, n: int = 161) -> float:
+    """An upper bound on the clearance to walls and obstacles of any point of the arena.
+
+    Clearance is 1-Lipschitz and every point lies within ``h / sqrt(2)`` of a grid point
+    (spacing ``h``), so the grid's largest clearance plus that is an upper bound: a layout
+    below the spawn clearance surely has no free start (a bound, so never a false refusal).
+    """
+    half = arena_size / 2
+    c = np.linspace(-half, half, n)
+    edge = half - np.abs(c)
+    best = np.minimum(edge[:, None], edge[None, :])
+    boxes = np.asarray(obstacles, dtype=np.float64).reshape(-1, 4)
+    for k in range(0, len(boxes), 64):  # chunks bound the [n, n, 64] array at 13 MB
+        x, y, s = boxes[k : k + 64, 0], boxes[k : k + 64, 1], boxes[k : k + 64, 2] / 2
+        gx = np.maximum(np.abs(c[:, None] - x) - s, 0.0)
+        gy = np.maximum(np.abs(c[:, None] - y) - s, 0.0)
+        squared = ((gx * gx)[:, None, :] + (gy * gy)[None, :, :]).min(-1)
+        best = np.minimum(best, np.sqrt(squared))
+    return float(best.max() + (c[1] - c[0]) / math.sqrt(2))

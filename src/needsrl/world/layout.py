@@ -110,10 +110,12 @@ def sample_free_point(
     centre: np.ndarray | None = None,
     distance: tuple[float, float] | None = None,
     tries: int = 2000,
+    field: str | None = None,
 ) -> np.ndarray:
     """A point with at least ``clearance`` to walls and all obstacles.
 
-    With ``centre`` and ``distance``, the point lies in that annulus around ``centre``.
+    With ``centre`` and ``distance``, the point lies in that annulus around ``centre``;
+    ``field`` names the config field that set ``distance``, for the error message.
     Raises :class:`InputError` when no point is found (an over-full layout).
     """
     half = layout.half - clearance
@@ -128,7 +130,12 @@ def sample_free_point(
         ok = layout.clearance(pts) >= clearance
         if ok.any():
             return pts[np.argmax(ok)]
+    where = ""
+    if centre is not None:
+        where = f" {distance[0]:g} to {distance[1]:g} m from {np.round(centre, 2).tolist()}"
+    fields = "layout / n_obstacles / obstacle_side" + (f" / {field}" if field else "")
     raise InputError(
-        f"no free point with clearance {clearance} m found in {tries} tries; "
-        "use fewer or smaller obstacles"
+        f"{fields}: no point with clearance {clearance:g} m to every wall and obstacle"
+        f"{where} found in {tries} tries; allowed: fewer or smaller "
+        "obstacles" + (f", or a {field} range with free space in reach" if field else "")
     )

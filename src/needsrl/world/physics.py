@@ -15,6 +15,8 @@ by up to one step of travel (``max_speed * physics_dt``: 7 cm for the UAV at the
 
 from __future__ import annotations
 
+import weakref
+
 import numpy as np
 import pybullet as p
 
@@ -27,12 +29,25 @@ REBUILD_EVERY = 32
 """Static-body swaps between two full rebuilds of a client (see ``BulletWorld.build``)."""
 
 
+def _disconnect(client: int) -> None:
+    try:
+        p.disconnect(physicsClientId=client)
+    except p.error:  # already disconnected (e.g. by pybullet itself)
+        pass
+
+
 class BulletWorld:
-    """Bodies of one layout and the three robots in a private Bullet client."""
+    """Bodies of one layout and the three robots in a private Bullet client.
+
+    Each client holds about 28 MB, so a world dropped without :meth:`close` disconnects
+    its client when it is garbage-collected (or at interpreter exit).
+    """
 
     def __init__(self, config: EnvConfig) -> None:
         self.config = config
         self.client = p.connect(p.DIRECT)
+        # The finaliser holds the client id, not self, so that the world can be collected.
+        self._finalizer = weakref.finalize(self, _disconnect, self.client)
         self.robot_ids: dict[str, int] = {}
         self.static_ids: list[int] = []
         self._swaps = 0
@@ -169,9 +184,6 @@ class BulletWorld:
         return out
 
     def close(self) -> None:
-        if self.client >= 0:
-            try:
-                p.disconnect(physicsClientId=self.client)
-            except p.error:
-                pass
-            self.client = -1
+        """Disconnect the Bullet client; calling it again does nothing."""
+        self._finalizer()  # runs at most once
+        self.client = -1

@@ -12,7 +12,7 @@ from functools import cache
 import numpy as np
 import pytest
 
-from needsrl import TARGET, TEAM, UAV, UGV, EnvConfig, make_env
+from needsrl import TARGET, TEAM, UAV, UGV, EnvConfig, make_env, make_vector_env
 from needsrl.policies import (
     POLICIES,
     Evasive,
@@ -168,6 +168,91 @@ def test_target_policy_episodes_are_reproducible():
     np.testing.assert_array_equal(runs[0], runs[1])
 
 
+class _Counter:
+    """A stateful policy: +x for its first 5 calls of an episode, then -x."""
+
+    def reset(self, rng: np.random.Generator) -> None:
+        self.calls = 0
+
+    def __call__(self, state, agent):
+        self.calls += 1
+        return np.array([1.0 if self.calls <= 5 else -1.0, 0.0], np.float32)
+
+
+def _target_paths(target_policy, steps: int = 12) -> np.ndarray:
+    """``[steps, 3, 2]`` target positions in a 3-world vector env against a static team."""
+    env = make_vector_env(num_envs=3, target_policy=target_policy)
+    env.reset(seed=5)
+    path = []
+    for _ in range(steps):
+        env.step({a: np.zeros((3, 2)) for a in env.agents})
+        path.append([env.world_state(b).positions[TARGET] for b in range(3)])
+    env.close()
+    return np.array(path)
+
+
+@pytest.mark.parametrize("name", ["random_walk", "evasive"])
+def test_policy_instance_plays_each_world_as_the_named_policy(name):
+    """One instance (or a class) passed to a vector env is one policy per world."""
+    np.testing.assert_array_equal(_target_paths(POLICIES[name]()), _target_paths(name))
+    np.testing.assert_array_equal(_target_paths(POLICIES[name]), _target_paths(name))
+
+
+def test_stateful_callable_gets_its_own_copy_per_world():
+    env = make_vector_env(num_envs=3, target_policy=(policy := _Counter()))
+    policies = env._core.policies
+    assert policies[0] is policy and len({id(p) for p in policies}) == 3
+    env.close()
+    # Each world's target goes +x for 5 steps, then -x: as one unshared counter drives it.
+    dx = np.diff(_target_paths(_Counter(), steps=10)[..., 0], axis=0)  # [9, worlds]
+    assert (dx[:4] > 0).all() and (dx[5:] < 0).all(), dx
+
+
+# --- speed: the action box is per axis -----------------------------------------------------
+def _open_world(positions, destination=(15.0, 15.0)):
+    """An env on an open arena with the robots placed at ``positions [uav, ugv, target]``."""
+    env = make_env(n_obstacles=0)
+    env.reset(seed=0)
+    core = env.core
+    positions = np.asarray(positions, dtype=np.float64)
+    core.physics[0].build(core.layouts[0], positions, core.pad, rebuild=True)
+    core.pos[0], core.destination[0] = positions, destination
+    return env
+
+
+@pytest.mark.parametrize(
+    "name, agent, positions",
+    [  # far from the walls, the goal (target or destination) diagonally ahead
+        ("greedy_pursuit", UAV, [[-10.0, -10.0], [-15.0, 10.0], [10.0, 10.0]]),
+        ("evasive", TARGET, [[-3.0, -3.0], [15.0, -15.0], [0.0, 0.0]]),  # the UAV behind
+        ("to_destination", TARGET, [[-3.0, -3.0], [15.0, -15.0], [0.0, 0.0]]),
+    ],
+)
+def test_scripts_run_diagonally_at_full_per_axis_speed(name, agent, positions):
+    env = _open_world(positions)
+    policy = make_policy(name)
+    policy.reset(np.random.default_rng(0))
+    a = policy(env.world_state(), agent)
+    assert np.abs(a).max() == 1.0 and a == pytest.approx([1.0, 1.0])
+    i = env.possible_agents.index(agent)
+    start = env.core.pos[0, i].copy()
+    env.step({b: a if b == agent else np.zeros(2) for b in env.agents})
+    step = np.sqrt(2) * env.config.robot(agent).max_speed * env.config.decision_dt
+    assert np.hypot(*(env.core.pos[0, i] - start)) == pytest.approx(step, abs=1e-3)
+    env.close()
+
+
+def test_greedy_pursuit_slows_to_d_star_in_the_same_scale():
+    env = _open_world([[0.0, 0.0], [-15.0, 10.0], [2.5, 2.5]])
+    policy = GreedyPursuit()
+    # d - d* = 1.54 m, beyond the 1 m slow-down ramp: full speed; then 0.55 m: that fraction.
+    assert policy(env.world_state(), UAV) == pytest.approx([1.0, 1.0])
+    env.core.pos[0, 2] = [1.8, 1.8]
+    fraction = np.hypot(1.8, 1.8) - env.config.uav.best_distance
+    assert policy(env.world_state(), UAV) == pytest.approx([fraction, fraction])
+    env.close()
+
+
 # --- interface -----------------------------------------------------------------------------
 def test_make_policy_names_and_errors():
     assert set(POLICIES) == {"random_walk", "to_destination", "evasive", "greedy_pursuit"}
@@ -190,8 +275,13 @@ def test_make_policy_names_and_errors():
     def f(state, agent):
         return np.zeros(2, np.float32)
 
-    assert make_policy(f) is f
+    assert make_policy(f) is f and make_policy(f, fresh=True) is f, "functions are shared"
     reset_policy(f, np.random.default_rng(0))  # plain functions need no reset
+    policy = Evasive(flee_weight=5.0)
+    own = make_policy(policy, fresh=True)  # a deep copy: the caller's own state
+    assert own is not policy and isinstance(own, Evasive) and own.flee_weight == 5.0
+    assert make_policy(policy) is policy
+    assert isinstance(make_policy(GreedyPursuit), GreedyPursuit), "a class is a factory"
 
 
 @pytest.mark.parametrize(
@@ -286,6 +376,36 @@ def test_cost_field_is_the_shortest_path_of_its_grid(seed):
     reachable = np.isfinite(expected)
     np.testing.assert_allclose(field.costs[reachable], expected[reachable], rtol=1e-12)
     assert (field.costs[~reachable] > expected[reachable].max()).all()
+
+
+def _maze(side: float):
+    """40 m arena, 8 walls of 18 squares (centres 2 m apart) open at alternate ends: solid
+    for ``side=2`` (paths wind through 9 corridors), 1 m gaps for ``side=1`` (run straight)."""
+    from needsrl.world.layout import Layout
+
+    rows = []
+    for k, y in enumerate(np.arange(-14.0, 15.0, 4.0)):
+        xs = np.arange(-19.0, 16.0, 2.0) if k % 2 == 0 else np.arange(-15.0, 20.0, 2.0)
+        rows += [(x, y, side, 5.0) for x in xs]
+    return Layout(40.0, np.array(rows), 3.0)
+
+
+def test_cost_field_time_does_not_grow_with_path_length():
+    """A shortest-path search, not a wavefront relaxed once per cell of the longest path
+    (that took ~4x as long for the winding maze as for the straight one)."""
+    import time
+
+    from needsrl.policies.planning import CostField
+
+    layouts, goal = (_maze(2.0), _maze(1.0)), np.array([-19.0, -19.0])  # 144 squares each
+    assert CostField(layouts[0], goal, 0.4, False)(np.array([19.0, 19.0])) > 600.0, "winds"
+    times = [[], []]
+    for _ in range(9):  # CPU time, interleaved, best of 9: other processes and drift
+        for k, layout in enumerate(layouts):
+            start = time.process_time()
+            CostField(layout, goal, 0.4, aerial=False)
+            times[k].append(time.process_time() - start)
+    assert min(times[0]) < 2.0 * min(times[1]), times
 
 
 @pytest.mark.parametrize("aerial", [False, True])

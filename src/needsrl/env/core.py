@@ -18,7 +18,6 @@ from needsrl.configs import InputError
 from needsrl.env import spaces as S
 from needsrl.env.needs_step import NeedsModel
 from needsrl.policies import Policy, make_policy, reset_policy
-from needsrl.policies.scripted import POLICIES
 from needsrl.sensing.maps import (
     TARGET_ROBOT,
     TEAM_ROBOT,
@@ -73,12 +72,13 @@ class TrackingCore:
         self.config = cfg = config
         self.num_envs = num_envs
         policy = target_policy if target_policy is not None else cfg.target_policy
-        # Named policies keep per-episode state, so each world gets its own instance.
+        # One policy per world: policies keep per-episode state (cost fields, a side, a
+        # random stream) that one instance shared by worlds would mix. A name or a class
+        # builds a fresh instance per world; a callable instance plays world 0 itself and
+        # deep copies of it (taken now) the others; a plain function is shared (stateless).
         self.policies: list[Policy] | None = None
         if policy is not None:
-            self.policies = [make_policy(policy) for _ in range(num_envs)]
-            if not isinstance(policy, str) or policy not in POLICIES:
-                self.policies = [self.policies[0]] * num_envs
+            self.policies = [make_policy(policy, fresh=b > 0) for b in range(num_envs)]
         self.agents = acting_robots(cfg, target_policy)
         self.sensors = make_sensors(cfg)
         self.reach = np.array([self.sensors[a].reach for a in ROBOTS])

@@ -1,4 +1,13 @@
-"""Scripted policies for any robot (random_walk, to_destination, evasive, greedy_pursuit)."""
+"""Scripted policies for any robot (random_walk, to_destination, evasive, greedy_pursuit).
+
+An env driving the target (``target_policy``) holds one policy per world: a name or a class
+(e.g. ``Evasive``) builds a fresh instance for each; a callable instance (e.g.
+``Evasive()``) drives world 0 itself and deep copies of it, taken when the env is built,
+drive the others (a stateful policy caches cost fields and choices per episode, which one
+instance cannot keep for several worlds); a plain function is shared, taken as stateless.
+See :func:`make_policy`. The scripts move at full per-axis speed: ``sqrt(2) * max_speed``
+on a diagonal (the action box is scaled per axis).
+"""
 
 from needsrl.policies.scripted import (
     POLICIES,

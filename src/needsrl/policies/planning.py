@@ -5,10 +5,35 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
 
 from needsrl.world.config import UAV
 from needsrl.world.layout import Layout
 from needsrl.world.state import WorldState
+
+# Each undirected 8-neighbour edge once: right, up, and the two diagonals.
+_MOVES = ((1, 0), (0, 1), (1, 1), (1, -1))
+
+
+def _shortest_paths(cost: np.ndarray, source: int, h: float) -> np.ndarray:
+    """Path lengths ``[n * n]`` from flat cell ``source`` over the 8-neighbour grid of
+    ``cost [n, n]`` (``inf``: blocked) with cells ``h`` m apart; ``inf`` where unreachable."""
+    n = len(cost)
+    index = np.arange(n * n).reshape(n, n)
+    rows, cols, weights = [], [], []
+    for dx, dy in _MOVES:
+        a = slice(0, n - dx), slice(max(0, -dy), n - max(0, dy))
+        b = slice(dx, n), slice(max(0, dy), n - max(0, -dy))
+        w = (h * float(np.hypot(dx, dy)) * 0.5) * (cost[a] + cost[b])
+        keep = np.isfinite(w)  # no edge into or out of a blocked cell
+        rows.append(index[a][keep])
+        cols.append(index[b][keep])
+        weights.append(w[keep])
+    graph = csr_matrix(
+        (np.concatenate(weights), (np.concatenate(rows), np.concatenate(cols))), shape=(n * n,) * 2
+    )
+    return dijkstra(graph, directed=False, indices=source)
 
 
 class CostField:
@@ -16,8 +41,10 @@ class CostField:
 
     A metre costs 1 in the open, up to 3 within ``influence`` of the ``inflate`` margin
     around hazards and 10 inside that margin (so a robot there still finds its way out and
-    tight passages stay usable); cells inside obstacles are blocked. Costs are relaxed over
-    8-neighbour moves until they settle (one pass per cell of path length).
+    tight passages stay usable); cells inside obstacles are blocked. A move between
+    8-neighbour cells costs its length times the mean cost of its two cells; the field is
+    the shortest path of that graph to the goal's cell (Dijkstra, so the work grows with
+    the number of cells rather than with cells times path length).
     """
 
     def __init__(
@@ -37,28 +64,8 @@ class CostField:
         clear = layout.grid_clearance(centres, aerial=aerial)
         slack = np.clip(1.0 - (clear - inflate) / influence, 0.0, 1.0)
         cost = np.where(clear >= inflate, 1.0 + 2.0 * slack, np.where(clear > 0, 10.0, np.inf))
-        # Path costs with a blocked border; d is its interior, so the shifted views of the
-        # border array in `steps` see every update of d without a new pad per pass.
-        padded = np.full((n + 2, n + 2), np.inf)
-        d = padded[1:-1, 1:-1]
         gi, gj = self._cell(self.goal)
-        d[gi, gj] = 0.0
-        padded_cost = np.pad(cost, 1, constant_values=np.inf)
-        moves = [(1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)]
-        steps = []
-        for dx, dy in moves:
-            neighbour = padded_cost[1 + dx : 1 + dx + n, 1 + dy : 1 + dy + n]
-            step = h * float(np.hypot(dx, dy)) * 0.5 * (cost + neighbour)
-            steps.append((padded[1 + dx : 1 + dx + n, 1 + dy : 1 + dy + n], step))
-        new, arrival = np.empty((n, n)), np.empty((n, n))
-        for _ in range(4 * n * n):
-            new[...] = d
-            for neighbour, step in steps:
-                np.minimum(new, np.add(neighbour, step, out=arrival), out=new)
-            if np.array_equal(new, d):
-                break
-            d[...] = new
-        d = d.copy()
+        d = _shortest_paths(cost, int(gi) * n + int(gj), h).reshape(n, n)
         finite = np.isfinite(d)
         # Blocked or unreachable cells: worse than any reachable one, so paths avoid them.
         self.costs = np.where(finite, d, (d[finite].max() if finite.any() else 0.0) + 100.0)

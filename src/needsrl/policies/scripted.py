@@ -4,10 +4,16 @@ A policy is a callable ``policy(state, agent) -> action`` with ``action`` a floa
 in ``[-1, 1]`` (the env's action space), plus ``reset(rng)`` called at each episode start.
 Scripted policies read the privileged :class:`WorldState`; they are baselines and opponents,
 not observers. Any plain function ``f(state, agent)`` can stand in for one.
+
+The action is scaled per axis by the robot's ``max_speed`` (Table 1 gives per-axis limits),
+so a diagonal move can reach ``sqrt(2) * max_speed``; the scripts use that: full speed in a
+direction ``u`` is the action ``u / max(|u_x|, |u_y|)``, whose larger component is 1.
 """
 
 from __future__ import annotations
 
+import copy
+import types
 from collections.abc import Callable
 from typing import Protocol
 
@@ -57,10 +63,15 @@ def avoidance(state: WorldState, agent: str, influence: float = 1.5) -> np.ndarr
     return push
 
 
-def to_action(velocity: np.ndarray, state: WorldState, agent: str) -> np.ndarray:
-    """A desired velocity in m/s -> the env action (per-axis scaled, clipped)."""
-    a = velocity / state.config.robot(agent).max_speed
-    return np.clip(a, -1.0, 1.0).astype(np.float32)
+def full_speed(direction: np.ndarray) -> np.ndarray:
+    """The action of full speed along ``direction``: scaled so its larger component is 1.
+
+    The per-axis limits make the action box a square, so only this reaches its edge in
+    every direction (a unit heading times ``max_speed`` stops short off the axes).
+    """
+    d = np.asarray(direction, dtype=np.float64)
+    m = float(np.abs(d).max())
+    return d / m if m > 1e-9 else np.zeros(2)
 
 
 def _blocked(state: WorldState, agent: str, goal: np.ndarray) -> bool:
@@ -116,9 +127,8 @@ class RandomWalk:
         a = self.angle.get(agent)
         a = self.rng.uniform(-np.pi, np.pi) if a is None else a + self.rng.normal(0, self.turn_std)
         self.angle[agent] = a
-        speed = state.config.robot(agent).max_speed
         v = np.array([np.cos(a), np.sin(a)]) + 2.0 * avoidance(state, agent)
-        return to_action(_unit(v) * speed, state, agent)
+        return np.clip(full_speed(v), -1.0, 1.0).astype(np.float32)
 
 
 class ToDestination:
@@ -145,7 +155,7 @@ class ToDestination:
             v = best_heading(state, agent, self.fields.get(state, agent, goal))
         else:
             v = _unit(goal - p) + 0.5 * avoidance(state, agent, 0.6)
-        return to_action(_unit(v) * state.config.robot(agent).max_speed, state, agent)
+        return np.clip(full_speed(v), -1.0, 1.0).astype(np.float32)
 
 
 class Evasive:
@@ -205,13 +215,14 @@ class Evasive:
         else:
             self.side = None
             v = look.best(path_cost + threat)
-        return to_action(v * state.config.robot(agent).max_speed, state, agent)
+        return np.clip(full_speed(v), -1.0, 1.0).astype(np.float32)
 
 
 class GreedyPursuit:
     """Head for the target's current position, stopping at the best tracking distance d*.
 
-    Team robots only; the speed falls linearly to 0 at ``d*`` over ``slow_down`` metres.
+    Team robots only; the speed falls linearly from full (per axis: ``sqrt(2) * max_speed``
+    on a diagonal) to 0 at ``d*`` over ``slow_down`` metres.
     When an obstacle of the robot's layer blocks the straight line, it follows a
     :class:`CostField` to the target, replanned once the target moved ``replan`` m.
     """
@@ -231,13 +242,15 @@ class GreedyPursuit:
         goal = state.positions[TARGET]
         delta = goal - state.positions[agent]
         d = float(np.hypot(*delta))
-        speed = robot.max_speed * float(np.clip((d - robot.best_distance) / self.slow_down, -1, 1))
+        # Fraction of full speed, in action units: the ramp to d* keeps the per-axis scale.
+        speed = float(np.clip((d - robot.best_distance) / self.slow_down, -1, 1))
         if speed > 0 and _blocked(state, agent, goal):
             # An obstacle of its layer in the way: follow the path around it instead.
             field = self.fields.get(state, agent, goal, tolerance=self.replan)
-            return to_action(best_heading(state, agent, field) * speed, state, agent)
-        v = _unit(delta) * speed + 1.5 * robot.max_speed * avoidance(state, agent)
-        return to_action(v, state, agent)
+            heading = best_heading(state, agent, field)
+            return np.clip(full_speed(heading) * speed, -1.0, 1.0).astype(np.float32)
+        a = full_speed(delta) * speed + 1.5 * avoidance(state, agent)
+        return np.clip(a, -1.0, 1.0).astype(np.float32)
 
 
 POLICIES: dict[str, Callable[[], Policy]] = {
@@ -249,13 +262,30 @@ POLICIES: dict[str, Callable[[], Policy]] = {
 """Scripted policies by name; each entry builds a fresh policy."""
 
 
-def make_policy(policy: str | Policy) -> Policy:
-    """A policy from its name in :data:`POLICIES`, or a callable passed through."""
+def make_policy(policy: str | Policy | type, fresh: bool = False) -> Policy:
+    """A policy from its name in :data:`POLICIES` or a class (a fresh instance each call),
+    or a callable: passed through, or with ``fresh=True`` a deep copy of a callable instance.
+
+    ``fresh`` gives the caller a policy of its own: a stateful instance (such as
+    ``Evasive()``, which caches cost fields and its side choice) cannot serve two worlds
+    at once. Plain functions are taken as stateless and always passed through. The env
+    builds one policy per world with it (see ``TrackingCore``).
+    """
+    if isinstance(policy, type):
+        return policy()
     if callable(policy):
-        return policy
+        if not fresh or isinstance(policy, types.FunctionType | types.BuiltinFunctionType):
+            return policy
+        try:
+            return copy.deepcopy(policy)
+        except Exception as err:
+            raise InputError(
+                f"policy: cannot copy {policy!r} for another world ({err}); allowed: a name, "
+                "a class, a plain function or a callable that copy.deepcopy can copy"
+            ) from err
     if policy not in POLICIES:
         raise InputError(
-            f"policy: got {policy!r}; allowed: one of {sorted(POLICIES)} or a callable"
+            f"policy: got {policy!r}; allowed: one of {sorted(POLICIES)}, a class or a callable"
         )
     return POLICIES[policy]()
 

@@ -112,7 +112,7 @@ def test_non_finite_numbers_are_refused_by_name(build, field):
     [
         ({"actor_lr": float("inf")}, "actor_lr"),
         ({"ent_coef": float("inf")}, "ent_coef"),
-        ({"agent": {"init_log_std": float("nan")}}, "agent.init_log_std"),
+        ({"team_agent": {"init_log_std": float("nan")}}, "team_agent.init_log_std"),
     ],
 )
 def test_non_finite_training_settings_are_refused(overrides, field):

@@ -1,4 +1,4 @@
-"""The NumPy batch-1 policy computes exactly what the torch network computes."""
+"""The NumPy batch-1 path computes exactly what the torch network computes, in every mode."""
 
 from __future__ import annotations
 
@@ -7,13 +7,36 @@ import pytest
 import torch
 
 from needsrl import EnvConfig, make_vector_env
-from needsrl.agents.config import AgentConfig
-from needsrl.agents.numpy_policy import NumpyPolicy
+from needsrl.agents.config import NEEDS_MODES, AgentConfig
+from needsrl.agents.networks import FixedNeeds
+from needsrl.agents.numpy_policy import NumpyPolicy, TeamPolicy
 from needsrl.agents.runtime import NeedsAgents, to_torch
 
 
-@pytest.mark.parametrize("mode", ["all", "own", "fixed_own", "none"])
-def test_numpy_policy_matches_torch_over_an_episode(mode):
+def _perturbed(agents: NeedsAgents) -> None:
+    for net in agents.networks.values():  # away from the initialisation's zeros
+        for p in net.parameters():
+            p.data += 0.1 * torch.randn_like(p)
+
+
+def _first_decision(agents: NeedsAgents, obs: dict) -> dict:
+    """Torch's mean-action decisions of every robot at an episode's first step."""
+    with torch.inference_mode():
+        return agents.act(
+            {a: to_torch(o) for a, o in obs.items()},
+            agents.initial_states(1),
+            torch.ones(1),
+            deterministic=True,
+        )
+
+
+def _shapes(space) -> dict:
+    return {k: s.shape for k, s in space.spaces.items()}
+
+
+@pytest.mark.parametrize("mode", NEEDS_MODES)
+def test_team_policy_matches_torch_over_an_episode(mode):
+    """Every needs mode, the same-step exchange, actions, predictions and values."""
     torch.manual_seed(0)
     fixed = (0.2, 0.5, 0.3) if mode.startswith("fixed") else None
     env = make_vector_env(EnvConfig(max_steps=30), 1)
@@ -22,40 +45,34 @@ def test_numpy_policy_matches_torch_over_an_episode(mode):
     agents = NeedsAgents(
         spaces, AgentConfig(needs_mode=mode, fixed_shares=fixed), env.possible_agents
     )
-    for net in agents.networks.values():  # away from the initialisation's zeros
-        for p in net.parameters():
-            p.data += 0.1 * torch.randn_like(p)
-    policies = {
-        a: NumpyPolicy(agents.networks[a], {k: s.shape for k, s in spaces[a].spaces.items()})
-        for a in agents.agents
-    }
-    states = agents.initial_states(1)
-    np_states = {a: p.initial_state() for a, p in policies.items()}
-    starts = torch.ones(1)
+    _perturbed(agents)
+    policies = {a: NumpyPolicy(agents.networks[a], _shapes(spaces[a])) for a in agents.agents}
+    team = TeamPolicy(policies)
+    states, starts = agents.initial_states(1), torch.ones(1)
+    linked = 0
     for _ in range(30):
         with torch.inference_mode():
             dec = agents.act(
                 {a: to_torch(o) for a, o in obs.items()}, states, starts, deterministic=True
             )
-        preds = {
-            a: policies[a](
-                {k: v[0] for k, v in obs[a].items()},
-                np_states[a],
-                None,
-            )[2]
-            for a in policies
-        }
-        for a, pol in policies.items():
-            mate = {"uav_0": "ugv_0", "ugv_0": "uav_0"}.get(a)
-            action, np_states[a], pred = pol(
-                {k: v[0] for k, v in obs[a].items()}, np_states[a], preds.get(mate)
-            )
-            assert np.allclose(action, dec[a].action.numpy()[0], atol=1e-5), a
+        one = {a: {k: v[0] for k, v in o.items()} for a, o in obs.items()}
+        np_states = dict(team.states)
+        actions = team(one)
+        for a in agents.agents:
+            assert np.allclose(actions[a], dec[a].action.numpy()[0], atol=1e-5), a
+            pol = policies[a]
+            features, _, pred = pol.encode(one[a], np_states[a])
             assert np.allclose(pred, dec[a].prediction.numpy()[0], atol=1e-5), a
+            mate = dec[a].mate_prediction.numpy()[0]
+            link = float(one[a]["comm"][0]) if "comm" in one[a] else 0.0
+            _, value = pol.decide(features, pred, one[a]["own_needs"][3:6], mate, link, True)
+            assert value == pytest.approx(float(dec[a].value[0]), abs=1e-4), a
+        linked += int(obs["uav_0"]["comm"][0, 0])
         states = {a: d.state for a, d in dec.items()}
         starts = torch.zeros(1)
         obs, *_ = env.step({a: d.action.numpy() for a, d in dec.items()})
     env.close()
+    assert linked > 0  # the exchange was exercised
 
 
 def test_numpy_policy_matches_torch_when_the_team_is_unlinked():
@@ -68,20 +85,36 @@ def test_numpy_policy_matches_torch_when_the_team_is_unlinked():
         obs[a]["comm_map"][:] = 0
     spaces = {a: env.observation_space(a) for a in env.possible_agents}
     agents = NeedsAgents(spaces, AgentConfig(), env.possible_agents)
-    for net in agents.networks.values():
-        for p in net.parameters():
-            p.data += 0.1 * torch.randn_like(p)
-    with torch.inference_mode():
-        dec = agents.act(
-            {a: to_torch(o) for a, o in obs.items()},
-            agents.initial_states(1),
-            torch.ones(1),
-            deterministic=True,
-        )
-    for a in ("uav_0", "ugv_0"):
-        pol = NumpyPolicy(agents.networks[a], {k: s.shape for k, s in spaces[a].spaces.items()})
-        action, _, _ = pol({k: v[0] for k, v in obs[a].items()}, pol.initial_state(), None)
-        assert np.allclose(action, dec[a].action.numpy()[0], atol=1e-5), a
+    _perturbed(agents)
+    dec = _first_decision(agents, obs)
+    team = TeamPolicy({a: NumpyPolicy(agents.networks[a], _shapes(spaces[a])) for a in spaces})
+    actions = team({a: {k: v[0] for k, v in o.items()} for a, o in obs.items()})
+    for a in spaces:
+        assert np.allclose(actions[a], dec[a].action.numpy()[0], atol=1e-5), a
+
+
+def test_evaluation_time_fixed_needs_match_torch():
+    torch.manual_seed(2)
+    env = make_vector_env(EnvConfig(), 1)
+    obs, _ = env.reset(seed=5)
+    env.close()
+    spaces = {a: env.observation_space(a) for a in env.possible_agents}
+    own, others = torch.tensor([0.1, 0.1, 0.8]), torch.tensor([0.5, 0.1, 0.4])
+    fixed = FixedNeeds(own=own, others=others)
+    agents = NeedsAgents(
+        spaces, AgentConfig(), env.possible_agents, fixed=dict.fromkeys(spaces, fixed)
+    )
+    _perturbed(agents)
+    dec = _first_decision(agents, obs)
+    team = TeamPolicy(
+        {
+            a: NumpyPolicy(agents.networks[a], _shapes(spaces[a]), own.numpy(), others.numpy())
+            for a in spaces
+        }
+    )
+    actions = team({a: {k: v[0] for k, v in o.items()} for a, o in obs.items()})
+    for a in spaces:
+        assert np.allclose(actions[a], dec[a].action.numpy()[0], atol=1e-5), a
 
 
 def test_latency_bench_times_every_network_on_both_paths():
@@ -89,5 +122,6 @@ def test_latency_bench_times_every_network_on_both_paths():
     from needsrl.training.config import TrainConfig
 
     out = latency(TrainConfig(), repeats=5)
-    assert len(out) == 7  # 3 robots x (torch, NumPy) + all three with the exchange
+    # per robot: torch act, NumPy encode + decide; the team step with the exchange, both paths
+    assert len(out) == 8
     assert all(ms > 0 for ms in out.values())

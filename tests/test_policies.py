@@ -390,22 +390,15 @@ def _maze(side: float):
     return Layout(40.0, np.array(rows), 3.0)
 
 
-def test_cost_field_time_does_not_grow_with_path_length():
-    """A shortest-path search, not a wavefront relaxed once per cell of the longest path
-    (that took ~4x as long for the winding maze as for the straight one)."""
-    import time
-
+def test_cost_field_follows_a_winding_maze():
+    """The long path through every corridor (its build time, which a wavefront made grow
+    with that length, is measured by ``needsrl bench env``, not asserted here)."""
     from needsrl.policies.planning import CostField
 
-    layouts, goal = (_maze(2.0), _maze(1.0)), np.array([-19.0, -19.0])  # 144 squares each
-    assert CostField(layouts[0], goal, 0.4, False)(np.array([19.0, 19.0])) > 600.0, "winds"
-    times = [[], []]
-    for _ in range(9):  # CPU time, interleaved, best of 9: other processes and drift
-        for k, layout in enumerate(layouts):
-            start = time.process_time()
-            CostField(layout, goal, 0.4, aerial=False)
-            times[k].append(time.process_time() - start)
-    assert min(times[0]) < 2.0 * min(times[1]), times
+    goal = np.array([-19.0, -19.0])
+    winding = CostField(_maze(2.0), goal, 0.4, aerial=False)(np.array([19.0, 19.0]))
+    straight = CostField(_maze(1.0), goal, 0.4, aerial=False)(np.array([19.0, 19.0]))
+    assert winding > 600.0 and straight < 200.0, (winding, straight)
 
 
 @pytest.mark.parametrize("aerial", [False, True])

@@ -13,6 +13,7 @@ from needsrl import EnvConfig
 from needsrl.agents.config import AgentConfig
 from needsrl.agents.runtime import NeedsAgents, to_torch
 from needsrl.configs import apply_overrides
+from needsrl.env.vector import VectorTrackingEnv
 from needsrl.training.config import TrainConfig
 from needsrl.training.ppo import forward_sequences, to_sequences
 from needsrl.training.rollout import gae
@@ -185,7 +186,7 @@ def test_resumed_run_matches_uninterrupted(tmp_path):
 @pytest.mark.parametrize("mode", ["all", "own", "others", "none", "fixed_own", "fixed_others"])
 def test_every_needs_mode_trains(tmp_path, mode):
     fixed = (0.2, 0.3, 0.5) if mode.startswith("fixed") else None
-    cfg = small(agent=AgentConfig(needs_mode=mode, fixed_shares=fixed))
+    cfg = small(team_agent=AgentConfig(needs_mode=mode, fixed_shares=fixed))
     t = Trainer(cfg, tmp_path)
     history = t.run(progress=False)
     t.close()
@@ -193,11 +194,13 @@ def test_every_needs_mode_trains(tmp_path, mode):
     for a in ("uav_0", "ugv_0", "target_0"):
         assert np.isfinite(history[-1][f"losses/{a}/policy_loss"])
         needs_loss = history[-1][f"losses/{a}/needs_loss"]
-        assert (needs_loss > 0) == cfg.agent.trains_predictor, (a, needs_loss)
+        # The ablation is the team's: the target keeps its full model and its predictor.
+        trains = cfg.team_agent.trains_predictor if a != "target_0" else True
+        assert (needs_loss > 0) == trains, (a, needs_loss)
 
 
 def test_aux_predictor_trains_the_predictor_in_own_mode(tmp_path):
-    t = Trainer(small(agent=AgentConfig(needs_mode="own", aux_predictor=True)), tmp_path)
+    t = Trainer(small(team_agent=AgentConfig(needs_mode="own", aux_predictor=True)), tmp_path)
     history = t.run(progress=False)
     t.close()
     assert history[-1]["losses/uav_0/needs_loss"] > 0
@@ -228,13 +231,20 @@ def test_needs_inputs_follow_the_mode():
         ({"target": "teleport"}, "target"),
         ({"target": "frozen"}, "target_checkpoint"),
         ({"gamma": 1.5}, "gamma"),
-        ({"agent.needs_mode": "some"}, "agent.needs_mode"),
-        ({"agent.needs_mode": "fixed_own"}, "agent.fixed_shares"),
-        ({"agent.fixed_shares": [0.5, 0.5, 0.5]}, "agent.fixed_shares"),
+        ({"team_agent.needs_mode": "some"}, "team_agent.needs_mode"),
+        ({"team_agent.needs_mode": "fixed_own"}, "team_agent.fixed_shares"),
+        ({"target_agent.fixed_shares": [0.5, 0.5, 0.5]}, "target_agent.fixed_shares"),
+        ({"agent.needs_mode": "none"}, "agent.needs_mode"),  # renamed: says so
+        ({"env.target_policy": "evasive"}, "env.target_policy"),  # target= decides
+        ({"target_checkpoint": "runs/x"}, "target_checkpoint"),  # only with target=frozen
+        ({"seed": -1}, "seed"),
+        ({"num_envs": 100000}, "num_envs"),
+        ({"torch_threads": 10000}, "torch_threads"),
         ({"minibatches": 1000}, "minibatches"),
         ({"sparring_fraction": 1.0}, "sparring_fraction"),
         ({"sparring_policy": "teleport"}, "sparring_policy"),
-        ({"best_window": -1}, "best_window"),
+        ({"select_every": -1}, "select_every"),
+        ({"select_target": "greedy_pursuit"}, "select_target"),
     ],
 )
 def test_bad_train_config_names_the_field(overrides, field):
@@ -369,31 +379,37 @@ def test_sparring_worlds_train_the_team_but_not_the_target(tmp_path):
     trainer.close()
 
 
-def test_best_checkpoint_keeps_the_peak_of_the_sparring_return(tmp_path):
-    from needsrl.experiments.evaluate import evaluate_run, load_run
+def test_best_checkpoint_holds_the_networks_that_were_scored(tmp_path):
+    from needsrl.experiments.episodes import NetworkActor, play_episodes
+    from needsrl.experiments.evaluate import evaluate_run, load_agents, load_run
     from needsrl.training.checkpoint import load_checkpoint
+    from needsrl.training.trainer import SELECT_SEED
 
-    cfg = small(num_envs=4, sparring_fraction=0.5, best_window=2)
-    cfg = apply_overrides(cfg, {"total_env_steps": cfg.env_steps_per_update * 4})
+    cfg = small(num_envs=4, sparring_fraction=0.5, select_every=1, select_episodes=3)
+    cfg = apply_overrides(cfg, {"total_env_steps": cfg.env_steps_per_update * 3})
     trainer = Trainer(cfg, tmp_path)
     history = trainer.run(progress=False)
     trainer.close()
-    returns = [h["charts/team_return_sparring"] for h in history]
-    windows = [(returns[i - 1] + returns[i]) / 2 for i in range(1, len(returns))]
+    scores = [h["charts/select_team_return"] for h in history]
     best = load_checkpoint(tmp_path / "best.pt")
-    assert best["counters"]["best_score"] == pytest.approx(max(windows))
-    assert best["counters"]["update"] == int(np.argmax(windows)) + 2  # the window's last
+    assert best["counters"]["best_score"] == pytest.approx(max(scores))
+    assert best["counters"]["update"] == int(np.argmax(scores)) + 1
+    # Scored again from best.pt alone, on the validation worlds: the very same score.
+    run_cfg, ckpt = load_run(tmp_path, "best")
+    agents = load_agents(run_cfg, ckpt, ["uav_0", "ugv_0"], tmp_path)
+    env = VectorTrackingEnv(cfg.env, 3, target_policy=cfg.select_target, autoreset=False)
+    log = play_episodes(env, 3, NetworkActor(agents), SELECT_SEED)
+    env.close()
+    assert log.summary()["team_return"] == pytest.approx(max(scores), rel=1e-6)
     result = evaluate_run(tmp_path, episodes=2, target="evasive", checkpoint="best")
     assert result["checkpoint"] == "best"
     assert result["update"] == best["counters"]["update"]
     with pytest.raises(ValueError, match="checkpoint"):
-        load_run(tmp_path, "evasive", checkpoint="latest")
+        load_run(tmp_path, checkpoint="latest")
     (tmp_path / "best.pt").rename(tmp_path / "kept.pt")
-    with pytest.raises(ValueError, match="best_window"):
-        load_run(tmp_path, "evasive", checkpoint="best")
+    with pytest.raises(ValueError, match="select_every"):
+        load_run(tmp_path, checkpoint="best")
     (tmp_path / "kept.pt").rename(tmp_path / "best.pt")
-    # The window and the best score survive a resume.
-    resumed = Trainer(cfg, tmp_path, resume=True)
-    assert resumed.best_score == pytest.approx(max(windows))
-    assert resumed.recent_sparring == pytest.approx(returns[-2:])
+    resumed = Trainer(cfg, tmp_path, resume=True)  # the best score survives a resume
+    assert resumed.best_score == pytest.approx(max(scores))
     resumed.close()

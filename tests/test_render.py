@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import csv
-import time
 
 import numpy as np
 import pytest
@@ -99,19 +98,15 @@ def test_link_trail_and_progress_change_the_frame() -> None:
     assert not np.array_equal(base, draw_frame(make_state(step=1), trail, False))
 
 
-def test_frame_is_fast() -> None:
+def test_frame_of_a_played_episode_has_the_arena_size() -> None:
+    # Its speed is measured by `needsrl bench env` (frames/s), not asserted here.
     env = make_env(EnvConfig(), render_mode="rgb_array")
     env.reset(seed=0)
     for _ in range(50):
         env.step({a: np.full(2, 0.5, np.float32) for a in env.agents})
-    env.render()
-    t = time.perf_counter()
-    for _ in range(20):
-        frame = env.render()
-    per_frame = (time.perf_counter() - t) / 20
+    frame = env.render()
     env.close()
-    assert frame.shape == (400, 400, 3)
-    assert per_frame < 0.02  # ~1 ms in practice; loose for slow CI machines
+    assert frame.shape == (400, 400, 3) and frame.dtype == np.uint8
 
 
 def test_run_episode_record() -> None:

@@ -100,7 +100,13 @@ def test_communication_is_gated_by_range():
         if linked:
             assert np.array_equal(uav["comm_map"][0], ugv["map"][0])
             assert np.array_equal(ugv["comm_map"][0], uav["map"][0])
-            assert np.array_equal(uav["comm"][0, 1:], ugv["own_needs"][0])
+            assert np.array_equal(uav["comm"][0, 1:7], ugv["own_needs"][0])
+            # The teammate's pose registers its map: offset in world axes / comm_range,
+            # then its heading (the UAV keeps yaw 0).
+            heading = env.core.heading[0, 1]
+            pose = [gap / 15.0, 0.0, np.cos(heading), np.sin(heading)]
+            assert np.allclose(uav["comm"][0, 7:], pose, atol=1e-6)
+            assert np.allclose(ugv["comm"][0, 7:], [-gap / 15.0, 0.0, 1.0, 0.0], atol=1e-6)
         else:
             assert not uav["comm_map"].any() and not ugv["comm_map"].any()
             assert not uav["comm"].any() and not ugv["comm"].any()

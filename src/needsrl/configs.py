@@ -156,21 +156,32 @@ def from_dict(cls: type[C], data: dict[str, Any], prefix: str = "") -> C:
     """Build ``cls`` from a nested dict, rejecting unknown keys by name."""
     hints = typing.get_type_hints(cls)
     names = {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    renamed = getattr(cls, "RENAMED_FIELDS", {})
+    for old in sorted(set(data) & set(renamed)):
+        raise InputError(f"{prefix}{old}: {renamed[old]}")
     unknown = sorted(set(data) - names)
     if unknown:
         raise InputError(
             f"{prefix}{unknown[0]}: unknown field of {cls.__name__}; allowed: {sorted(names)}"
         )
     kwargs = {k: _coerce(hints[k], v, f"{prefix}{k}") for k, v in data.items()}
-    return cls(**kwargs)
+    try:
+        return cls(**kwargs)
+    except InputError as err:  # a nested config's own check names the field without its path
+        if prefix and not str(err).startswith(prefix):
+            raise InputError(f"{prefix}{err}") from None
+        raise
 
 
 def apply_overrides(config: C, overrides: dict[str, Any]) -> C:
     """Return a copy of ``config`` with dotted keys (``"uav.max_speed"``) replaced."""
     data = to_dict(config)
+    renamed = getattr(type(config), "RENAMED_FIELDS", {})
     for key, value in overrides.items():
         node = data
         parts = key.split(".")
+        if parts[0] in renamed:
+            raise InputError(f"{key}: {renamed[parts[0]]}")
         for part in parts[:-1]:
             if not isinstance(node.get(part), dict):
                 raise InputError(

@@ -11,7 +11,11 @@ NEEDS_MODES = ("all", "own", "others", "none", "fixed_own", "fixed_others")
 
 @dataclass(frozen=True)
 class AgentConfig:
-    """Sizes and needs inputs of every robot's network (each robot has its own copy)."""
+    """Sizes and needs inputs of a robot's network (each robot has its own copy).
+
+    A run has two: ``team_agent`` for UAV and UGV (the paper's ablations change this one)
+    and ``target_agent`` for the target (its full model by default).
+    """
 
     needs_mode: str = "all"
     """Needs the decision module sees: all, own, others, none (Fig. 4), fixed_own, fixed_others (Fig. 3)."""
@@ -37,10 +41,10 @@ class AgentConfig:
     """Stop the policy gradient at the predicted needs: predictors learn from L^N alone."""
 
     def __post_init__(self) -> None:
-        check_finite(self, "agent.")
+        check_finite(self, "")
         check(
             self.needs_mode in NEEDS_MODES,
-            "agent.needs_mode",
+            "needs_mode",
             f"one of {NEEDS_MODES}",
             self.needs_mode,
         )
@@ -53,21 +57,31 @@ class AgentConfig:
                 and all(x >= 0 for x in s)
                 and abs(sum(s) - 1.0) < 1e-6
             )
-            check(ok, "agent.fixed_shares", "three shares >= 0 summing to 1 (E, R, G)", s)
+            check(ok, "fixed_shares", "three shares >= 0 summing to 1 (E, R, G)", s)
         else:
             check(
                 self.fixed_shares is None,
-                "agent.fixed_shares",
+                "fixed_shares",
                 "null unless needs_mode is fixed_own or fixed_others",
                 self.fixed_shares,
             )
         for f in ("mlp_hidden", "feature_dim", "predictor_hidden"):
             v = getattr(self, f)
-            check(isinstance(v, int) and v >= 1, f"agent.{f}", "an integer >= 1", v)
+            check(isinstance(v, int) and v >= 1, f, "an integer >= 1", v)
         for f in ("cnn_channels", "decision_hidden"):
             v = getattr(self, f)
-            check(all(isinstance(x, int) and x >= 1 for x in v), f"agent.{f}", "integers >= 1", v)
-        check(self.huber_delta > 0, "agent.huber_delta", "a number > 0", self.huber_delta)
+            check(all(isinstance(x, int) and x >= 1 for x in v), f, "integers >= 1", v)
+        check(self.huber_delta > 0, "huber_delta", "a number > 0", self.huber_delta)
+
+    @property
+    def reads_own_needs(self) -> bool:
+        """The encoder reads the robot's raw needs and, over the link, its teammate's needs.
+
+        Off in ``others`` and ``none``: those ablations see no needs of their own side at
+        all. The ``fixed_*`` modes read them like ``all``: they replace one shares input of
+        the decision module, nothing else (Fig. 3).
+        """
+        return self.needs_mode not in ("others", "none")
 
     @property
     def uses_own(self) -> bool:
@@ -83,3 +97,26 @@ class AgentConfig:
     def trains_predictor(self) -> bool:
         """Whether the need predictor (and the alignment net) are trained with L^N."""
         return self.uses_others or self.aux_predictor
+
+
+def needs_sources(
+    config: AgentConfig, fix_own: bool = False, fix_others: bool = False
+) -> tuple[str, str]:
+    """Where the decision module's two needs inputs come from: ``live``, ``fixed`` or ``zero``.
+
+    The first is the robot's own shares, the second the (aligned) prediction of the other
+    side's. One switch for the torch and the NumPy paths. ``fix_own`` / ``fix_others`` are
+    evaluation-time interventions on a trained network (Fig. 3: a share vector fixed in
+    the decision input while the true needs keep changing); the ``fixed_*`` modes are the
+    same intervention applied during training.
+    """
+    mode = config.needs_mode
+    if fix_own or mode == "fixed_own":
+        own = "fixed"
+    else:
+        own = "live" if config.uses_own else "zero"
+    if fix_others or mode == "fixed_others":
+        others = "fixed"
+    else:
+        others = "live" if config.uses_others else "zero"
+    return own, others

@@ -4,20 +4,48 @@ Observation encoder (CNN over the semantic map -> 2-layer MLP -> LSTM cell), nee
 module (existence -> relatedness -> growth predictors, chained), Needs Alignment Net (team
 robots) and the decision module (actor and critic, 2-layer MLPs of 42 then 100 units).
 Every robot owns one :class:`RobotNetwork`; no parameters are shared between robots.
+
+One decision step is two calls, the same in the runtime, the PPO update and the NumPy path:
+``encode(obs, state, starts) -> features, state, prediction``, then (after the team has
+swapped predictions) ``decide(features, prediction, own shares, mate's prediction, link)
+-> policy, value, aligned prediction``.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import torch
 from gymnasium import spaces
 from torch import nn
 from torch.distributions import Normal
 
-from needsrl.agents.config import AgentConfig
+from needsrl.agents.config import AgentConfig, needs_sources
+from needsrl.env.spaces import COMM
 
 LSTMState = tuple[torch.Tensor, torch.Tensor]
+
+
+NEEDS_DIM = {False: 3, True: 9}
+"""Width of the encoder's needs block: own raw needs, plus (team) the teammate's raw needs
+and shares from ``comm``."""
+MATE_NEEDS = [i for i, name in enumerate(COMM) if name.startswith(("mate_N_", "mate_share_"))]
+"""Columns of ``comm`` with the teammate's needs (raw, then shares)."""
+LINK_POSE = [i for i, name in enumerate(COMM) if i not in MATE_NEEDS]
+"""Columns of ``comm`` with the link flag and the teammate's pose (offset, heading)."""
+
+
+@dataclass(frozen=True)
+class FixedNeeds:
+    """An evaluation-time intervention: share vectors ``[3]`` fixed in the decision input.
+
+    ``own`` replaces the robot's own shares, ``others`` the aligned prediction of the
+    other side's (Fig. 3b and 3a); None leaves that input to the needs mode.
+    """
+
+    own: torch.Tensor | None = None
+    others: torch.Tensor | None = None
 
 
 class MapCNN(nn.Module):
@@ -115,6 +143,12 @@ def _mlp(inp: int, hidden: tuple[int, int], out: int) -> nn.Sequential:
 class RobotNetwork(nn.Module):
     """Encoder, need predictor, optional alignment net, actor and critic of one robot.
 
+    The encoder's MLP reads, each as a block of its own: the map's CNN features, the vector
+    observation, the needs (the robot's raw N_E, N_R, N_G and, for the team, the teammate's
+    raw needs and shares from ``comm``; zeros unless ``config.reads_own_needs``) and, for
+    the team, the teammate's map features and ``comm``'s link flag and teammate pose (which
+    register the teammate's map, sent in the teammate's frame).
+
     The Gaussian actor's mean is ``tanh``-bounded to the action box [-1, 1]; samples may fall
     outside it and the env clips them (log-probabilities are of the unclipped samples).
     """
@@ -123,20 +157,21 @@ class RobotNetwork(nn.Module):
         super().__init__()
         self.config, self.team = config, team
         self.map_cnn = MapCNN(obs_space["map"].shape, config.cnn_channels)
-        inp = self.map_cnn.out_dim + obs_space["vector"].shape[0]
         self.mate_cnn: MapCNN | None = None
-        if team:  # the teammate's map arrives over the link
+        blocks = [self.map_cnn.out_dim, obs_space["vector"].shape[0], NEEDS_DIM[team]]
+        if team:  # the teammate's map and pose arrive over the link
             self.mate_cnn = MapCNN(obs_space["comm_map"].shape, config.cnn_channels)
-            inp += self.mate_cnn.out_dim + 1
+            blocks += [self.mate_cnn.out_dim, len(LINK_POSE)]
+        self.blocks = blocks
         d = config.feature_dim
         self.mlp = nn.Sequential(
-            nn.Linear(inp, config.mlp_hidden), nn.ReLU(), nn.Linear(config.mlp_hidden, d), nn.ReLU()
+            nn.Linear(sum(blocks), config.mlp_hidden),
+            nn.ReLU(),
+            nn.Linear(config.mlp_hidden, d),
+            nn.ReLU(),
         )
         self.lstm = nn.LSTMCell(d, d)
         self.norm = nn.LayerNorm(d)
-        blocks = [self.map_cnn.out_dim, obs_space["vector"].shape[0]]
-        if self.mate_cnn is not None:
-            blocks += [self.mate_cnn.out_dim, 1]
         self.predictor = NeedPredictor(d, config.predictor_hidden)
         self.alignment = NeedsAlignment(config.predictor_hidden) if team else None
         self.actor = _mlp(d + 6, config.decision_hidden, 2)
@@ -145,9 +180,9 @@ class RobotNetwork(nn.Module):
         for part in (self.map_cnn, self.mate_cnn, self.mlp, self.lstm, self.predictor):
             if part is not None:
                 _init_weights(part)
-        # Each input block of the MLP (map features, vector, teammate's map, link) gets its
-        # own orthogonal columns: with one matrix the 11 vector features, where the target's
-        # offset is, would weigh ~1/50 of the 576 map features.
+        # Each input block of the MLP gets its own orthogonal columns: with one matrix the
+        # 11 vector features, where the target's offset is, would weigh ~1/50 of the 576
+        # map features, and the few needs inputs less still.
         first = self.mlp[0].weight.data
         for block in torch.split(first, blocks, dim=1):
             nn.init.orthogonal_(block, math.sqrt(2))
@@ -166,11 +201,16 @@ class RobotNetwork(nn.Module):
         return torch.zeros(batch, d), torch.zeros(batch, d)
 
     def embed(self, obs: dict[str, torch.Tensor]) -> torch.Tensor:
-        """Non-recurrent part of the encoder, for any leading batch shape ``[B, ...]``."""
-        parts = [self.map_cnn(obs["map"].float()), obs["vector"]]
+        """Non-recurrent part of the encoder, for any batch ``[B, ...]``: the MLP's output."""
+        needs = obs["own_needs"][:, :3]
+        if self.mate_cnn is not None:
+            needs = torch.cat([needs, obs["comm"][:, MATE_NEEDS]], dim=-1)
+        if not self.config.reads_own_needs:
+            needs = torch.zeros_like(needs)
+        parts = [self.map_cnn(obs["map"].float()), obs["vector"], needs]
         if self.mate_cnn is not None:
             link = obs["comm"][:, :1]
-            parts += [self.mate_cnn(obs["comm_map"].float()) * link, link]
+            parts += [self.mate_cnn(obs["comm_map"].float()) * link, obs["comm"][:, LINK_POSE]]
         return self.mlp(torch.cat(parts, dim=-1))
 
     def recur(self, x: torch.Tensor, state: LSTMState, starts: torch.Tensor) -> LSTMState:
@@ -187,6 +227,30 @@ class RobotNetwork(nn.Module):
         """
         return self.norm(h)
 
+    def encode(
+        self, obs: dict[str, torch.Tensor], state: LSTMState, starts: torch.Tensor
+    ) -> tuple[torch.Tensor, LSTMState, torch.Tensor]:
+        """One step for ``B`` worlds: features ``[B, D]``, the new LSTM state, and this
+        robot's prediction of the other side's need shares ``[B, 3]``."""
+        state = self.recur(self.embed(obs), state, starts)
+        features = self.features(state[0])
+        return features, state, self.predict_needs(features)
+
+    def encode_sequence(
+        self, obs: dict[str, torch.Tensor], state: LSTMState, starts: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """``L`` steps of ``B`` sequences at once (PPO): obs ``[L, B, ...]``, ``starts
+        [L, B]`` -> features ``[L * B, D]`` and predictions ``[L * B, 3]``, time-major."""
+        length, b = starts.shape
+        flat = {k: v.reshape(length * b, *v.shape[2:]) for k, v in obs.items()}
+        x = self.embed(flat).reshape(length, b, -1)  # the CNN and MLP run once for all steps
+        hs = []
+        for t in range(length):
+            state = self.recur(x[t], state, starts[t])
+            hs.append(state[0])
+        features = self.features(torch.stack(hs).reshape(length * b, -1))
+        return features, self.predict_needs(features)
+
     # --- needs -------------------------------------------------------------------------
     def predict_needs(self, features: torch.Tensor) -> torch.Tensor:
         """This robot's prediction of the other side's need shares ``[B, 3]``."""
@@ -198,30 +262,59 @@ class RobotNetwork(nn.Module):
             return own
         return self.alignment(own, mate, link)
 
-    def needs_inputs(self, own_shares: torch.Tensor, others: torch.Tensor) -> torch.Tensor:
-        """The decision module's needs inputs ``[B, 6]`` for the configured needs_mode."""
-        cfg = self.config
-        if cfg.detach_needs:
+    def needs_inputs(
+        self, own_shares: torch.Tensor, others: torch.Tensor, fixed: FixedNeeds | None = None
+    ) -> torch.Tensor:
+        """The decision module's needs inputs ``[B, 6]``: own shares, then the others'.
+
+        Each is live, fixed or zero (:func:`needs_sources`); ``fixed`` is an evaluation-time
+        intervention that overrides the config's.
+        """
+        fixed = fixed or FixedNeeds()
+        own_src, others_src = needs_sources(
+            self.config, fixed.own is not None, fixed.others is not None
+        )
+        if self.config.detach_needs:
             others = others.detach()
-        zeros = torch.zeros_like(own_shares)
-        fixed = self.fixed_shares.expand_as(own_shares)
-        own_in = own_shares if cfg.uses_own else (fixed if cfg.needs_mode == "fixed_own" else zeros)
-        if cfg.uses_others:
-            others_in = others
-        else:
-            others_in = fixed if cfg.needs_mode == "fixed_others" else zeros
-        return torch.cat([own_in, others_in], dim=-1)
+
+        def pick(source: str, live: torch.Tensor, value: torch.Tensor | None) -> torch.Tensor:
+            if source == "live":
+                return live
+            if source == "zero":
+                return torch.zeros_like(live)
+            return (self.fixed_shares if value is None else value).expand_as(live)
+
+        return torch.cat(
+            [pick(own_src, own_shares, fixed.own), pick(others_src, others, fixed.others)], -1
+        )
 
     # --- decision ----------------------------------------------------------------------
-    def decide(self, features: torch.Tensor, needs: torch.Tensor) -> tuple[Normal, torch.Tensor]:
-        """Policy distribution over the 2-D action and the value, ``[B, 2]`` and ``[B]``."""
-        x = torch.cat([features, needs], dim=-1)
+    def decide(
+        self,
+        features: torch.Tensor,
+        prediction: torch.Tensor,
+        own_shares: torch.Tensor,
+        mate_prediction: torch.Tensor,
+        link: torch.Tensor,
+        fixed: FixedNeeds | None = None,
+    ) -> tuple[Normal, torch.Tensor, torch.Tensor]:
+        """Policy over the 2-D action, value ``[B]`` and the aligned prediction ``[B, 3]``.
+
+        ``mate_prediction [B, 3]`` is the teammate's prediction of this step (zeros when
+        unlinked or for the target); ``link [B, 1]`` the comm flag.
+        """
+        aligned = self.align(prediction, mate_prediction, link)
+        x = torch.cat([features, self.needs_inputs(own_shares, aligned, fixed)], dim=-1)
         mean = torch.tanh(self.actor(x))
         dist = Normal(mean, self.log_std.exp().expand_as(mean), validate_args=False)
-        return dist, self.critic(x).squeeze(-1)
+        return dist, self.critic(x).squeeze(-1), aligned
 
     def parameter_groups(self, actor_lr: float, critic_lr: float) -> list[dict]:
-        """Adam groups: the critic head at ``critic_lr``, everything else at ``actor_lr``."""
+        """Adam groups: the critic head at ``critic_lr``, everything else at ``actor_lr``.
+
+        "Everything else" includes the encoder that actor and critic share: the paper gives
+        one rate per network, and the encoder learns at the actor's.
+        """
         critic = list(self.critic.parameters())
         ids = {id(p) for p in critic}
         rest = [p for p in self.parameters() if id(p) not in ids]

@@ -2,16 +2,18 @@
 
 PyTorch's per-operator overhead dominates a single decision of these small networks (about
 1 ms per robot eagerly); the same arithmetic as NumPy matrix products takes a fraction of
-that. :class:`NumpyPolicy` copies a :class:`RobotNetwork`'s weights and computes its mean
-action (the deterministic policy), its LSTM state and its need prediction; the tests check
-it against the network to float32 precision.
+that. :class:`NumpyPolicy` copies a :class:`RobotNetwork`'s weights and runs the same two
+calls, ``encode`` then ``decide`` (mean action, optionally the value), in every needs mode;
+:class:`TeamPolicy` runs all robots of one world with the team's same-step exchange of
+predictions. The tests check both against the torch network to float32 precision.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from needsrl.agents.networks import MapCNN, RobotNetwork
+from needsrl.agents.config import needs_sources
+from needsrl.agents.networks import LINK_POSE, MATE_NEEDS, MapCNN, RobotNetwork
 
 
 def _np(t) -> np.ndarray:
@@ -90,73 +92,101 @@ def _softmax(x: np.ndarray) -> np.ndarray:
     return e / np.add.reduce(e)
 
 
-class NumpyPolicy:
-    """The mean-action policy of one robot's network, for one world at a time.
+def _constant(source: str, override: np.ndarray | None, fixed: np.ndarray) -> np.ndarray | None:
+    """None for a live needs input, else the constant that replaces it (zeros or shares)."""
+    if source == "live":
+        return None
+    if source == "zero":
+        return np.zeros(3, np.float32)
+    return np.asarray(fixed if override is None else override, np.float32)
 
-    It keeps scratch buffers between calls: use one instance per control loop (thread).
+
+class NumpyPolicy:
+    """One robot's network for one world at a time: ``encode`` then ``decide``.
+
+    ``fixed_own`` / ``fixed_others`` (share vectors ``[3]``) are the evaluation-time
+    interventions of :class:`needsrl.agents.networks.FixedNeeds`. It keeps scratch buffers
+    between calls: use one instance per control loop (thread).
     """
 
-    def __init__(self, net: RobotNetwork, obs_shapes: dict[str, tuple[int, ...]]) -> None:
-        self.config, self.team = net.config, net.team
+    def __init__(
+        self,
+        net: RobotNetwork,
+        obs_shapes: dict[str, tuple[int, ...]],
+        fixed_own: np.ndarray | None = None,
+        fixed_others: np.ndarray | None = None,
+    ) -> None:
+        cfg = self.config = net.config
+        self.team = net.team
         self.cnn = _CNN(net.map_cnn, obs_shapes["map"])
         self.mate_cnn = _CNN(net.mate_cnn, obs_shapes["comm_map"]) if net.mate_cnn else None
         self.mlp = [_linear(net.mlp[0]), _linear(net.mlp[2])]
         if self.mate_cnn is not None:
             self.mate_zeros = np.zeros(len(self.mate_cnn.torch_order), np.float32)
-        # Rows of the first MLP layer follow the inputs: map features, vector, mate, link.
-        w0 = self.mlp[0][0]
-        n_map, n_vec = len(self.cnn.torch_order), obs_shapes["vector"][0]
-        rows = [self.cnn.torch_order, n_map + np.arange(n_vec)]
+        # Rows of the first MLP layer follow the torch input blocks (map features, vector,
+        # needs, then the teammate's map features and the link and pose); our CNN features
+        # come channel-last, so their rows are permuted.
+        n_map, n_vec, n_needs = net.blocks[:3]
+        rows = [self.cnn.torch_order, n_map + np.arange(n_vec + n_needs)]
         if self.mate_cnn is not None:
-            start = n_map + n_vec
-            rows += [start + self.mate_cnn.torch_order, [start + len(self.mate_cnn.torch_order)]]
-        self.mlp[0] = (w0[np.concatenate(rows)].copy(), self.mlp[0][1])
+            start = n_map + n_vec + n_needs
+            n_mate = len(self.mate_cnn.torch_order)
+            rows += [start + self.mate_cnn.torch_order, start + n_mate + np.arange(net.blocks[4])]
+        self.mlp[0] = (self.mlp[0][0][np.concatenate(rows)].copy(), self.mlp[0][1])
+        self.needs_zeros = np.zeros(n_needs, np.float32)
         lstm = net.lstm
         self.w_lstm = np.concatenate([_np(lstm.weight_ih).T, _np(lstm.weight_hh).T]).copy()
         self.b_lstm = _np(lstm.bias_ih) + _np(lstm.bias_hh)
-        d = net.config.feature_dim
+        d = self.dim = cfg.feature_dim
         self.gate_scale = np.repeat(np.array([0.5, 0.5, 1.0, 0.5], np.float32), d)  # i, f, g, o
         # Everything after the LSTM reads the layer-normalised features through one matrix:
-        # the h-columns of the three predictors' first layers and of the actor's, with the
-        # LayerNorm's scale and shift folded in (LN(h) @ W = ((h - m) / s) @ (g W) + b W).
+        # the feature rows of the three predictors' first layers, the actor's and the
+        # critic's, with the LayerNorm's scale and shift folded in
+        # (LN(h) @ W = ((h - m) / s) @ (g W) + b W). ``encode``'s features are these
+        # first-layer pre-activations.
         heads = [(_linear(h[0]), _linear(h[2])) for h in net.predictor.heads]
-        actor = [_linear(net.actor[i]) for i in (0, 2, 4)]
-        hidden = net.config.predictor_hidden
-        feat_w = np.concatenate([w[:d] for (w, _), _ in heads] + [actor[0][0][:d]], axis=1)
-        feat_b = np.concatenate([b for (_, b), _ in heads] + [actor[0][1]])
+        self.actor = [_linear(net.actor[i]) for i in (0, 2, 4)]
+        self.critic = [_linear(net.critic[i]) for i in (0, 2, 4)]
+        first = [w[:d] for (w, _), _ in heads] + [self.actor[0][0][:d], self.critic[0][0][:d]]
+        feat_w = np.concatenate(first, axis=1)
+        feat_b = np.concatenate([b for (_, b), _ in heads] + [self.actor[0][1], self.critic[0][1]])
         gain, shift = _np(net.norm.weight), _np(net.norm.bias)
         self.feat_w = (gain[:, None] * feat_w).astype(np.float32)
         self.feat_b = (feat_b + shift @ feat_w).astype(np.float32)
         self.norm_eps = float(net.norm.eps)
-        self.split = [hidden, 2 * hidden, 3 * hidden]
+        hidden, width = cfg.predictor_hidden, self.actor[0][0].shape[1]
+        self.split = np.cumsum([hidden, hidden, hidden, width])
         # Rows of each predictor's first layer that read the previous predictors' outputs.
         self.chain = [w[d:] for (w, _), _ in heads]
         self.head_out = [second for _, second in heads]
         self.align = None
         if net.alignment is not None:
             self.align = [_linear(net.alignment.net[0]), _linear(net.alignment.net[2])]
-        self.actor_needs = actor[0][0][d:].copy()  # rows of the own / others need inputs
-        self.actor = actor[1:]
-        self.fixed = _np(net.fixed_shares)
-        self.dim = net.config.feature_dim
+        self.actor_needs = self.actor[0][0][d:].copy()  # rows of the own / others inputs
+        self.critic_needs = self.critic[0][0][d:].copy()
+        config_fixed = _np(net.fixed_shares)
+        own_src, others_src = needs_sources(cfg, fixed_own is not None, fixed_others is not None)
+        self.own_fixed = _constant(own_src, fixed_own, config_fixed)
+        self.others_fixed = _constant(others_src, fixed_others, config_fixed)
 
     def initial_state(self) -> tuple[np.ndarray, np.ndarray]:
         return np.zeros(self.dim, np.float32), np.zeros(self.dim, np.float32)
 
-    def __call__(
-        self,
-        obs: dict[str, np.ndarray],
-        state: tuple[np.ndarray, np.ndarray],
-        mate_prediction: np.ndarray | None = None,
+    def encode(
+        self, obs: dict[str, np.ndarray], state: tuple[np.ndarray, np.ndarray]
     ) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray], np.ndarray]:
-        """``(action [2], new LSTM state, own prediction [3])`` for one observation."""
-        parts = [self.cnn(obs["map"]), obs["vector"]]
-        link = np.zeros(1, np.float32)
+        """``(features, new LSTM state, this robot's prediction [3])`` for one observation."""
+        needs = obs["own_needs"][:3]
         if self.mate_cnn is not None:
-            link = obs["comm"][:1]
+            needs = np.concatenate([needs, obs["comm"][MATE_NEEDS]])
+        if not self.config.reads_own_needs:
+            needs = self.needs_zeros
+        parts = [self.cnn(obs["map"]), obs["vector"], needs]
+        if self.mate_cnn is not None:
+            link = obs["comm"][0]
             # Unlinked, the teammate's features are multiplied by 0: skip its CNN.
-            mate = self.mate_cnn(obs["comm_map"]) * link if link[0] else self.mate_zeros
-            parts += [mate, link]
+            mate = self.mate_cnn(obs["comm_map"]) * link if link else self.mate_zeros
+            parts += [mate, obs["comm"][LINK_POSE]]
         x = np.concatenate(parts)
         for w, b in self.mlp:
             x = np.maximum(x @ w + b, 0.0)
@@ -169,29 +199,75 @@ class NumpyPolicy:
         h = (0.5 + 0.5 * o) * np.tanh(c)
         centred = h - np.add.reduce(h) / d
         inv_std = 1.0 / np.sqrt(centred @ centred / d + self.norm_eps)
-        base = (centred @ self.feat_w) * inv_std + self.feat_b
-        a, b, c3 = self.split  # three predictors' first layers, then the actor's
-        pre = (base[:a], base[a:b], base[b:c3], base[c3:])
+        features = (centred @ self.feat_w) * inv_std + self.feat_b
+        a, b = self.split[0], self.split[1]
         outs = np.empty(3, np.float32)
-        for k in range(3):
-            z = pre[k] if k == 0 else pre[k] + outs[:k] @ self.chain[k]
+        for k, z in enumerate((features[:a], features[a:b], features[b : self.split[2]])):
+            if k:
+                z = z + outs[:k] @ self.chain[k]
             w2, b2 = self.head_out[k]
             outs[k] = (np.maximum(z, 0.0) @ w2 + b2)[0]
-        prediction = _softmax(outs)
+        return features, (h, c), _softmax(outs)
+
+    def decide(
+        self,
+        features: np.ndarray,
+        prediction: np.ndarray,
+        own_shares: np.ndarray,
+        mate_prediction: np.ndarray | None = None,
+        link: float = 0.0,
+        with_value: bool = False,
+    ) -> tuple[np.ndarray, float | None]:
+        """``(mean action [2], value or None)``. ``mate_prediction`` is the teammate's
+        ``encode`` output of the same step (ignored unless linked and on the team)."""
         aligned = prediction
         if self.align is not None:
+            link_v = np.float32(link)
             mate = np.zeros(3, np.float32) if mate_prediction is None else mate_prediction
-            z = np.concatenate([prediction, mate * link, link])
+            z = np.concatenate([prediction, mate * link_v, [link_v]]).astype(np.float32)
             (w1, b1), (w2, b2) = self.align
             aligned = _softmax(np.log(prediction + 1e-6) + np.maximum(z @ w1 + b1, 0.0) @ w2 + b2)
-        cfg, own = self.config, obs["own_needs"][3:6]
-        zeros = np.zeros(3, np.float32)
-        own_in = own if cfg.uses_own else (self.fixed if cfg.needs_mode == "fixed_own" else zeros)
-        if cfg.uses_others:
-            others_in = aligned
-        else:
-            others_in = self.fixed if cfg.needs_mode == "fixed_others" else zeros
-        z = np.tanh(pre[3] + np.concatenate([own_in, others_in]) @ self.actor_needs)
-        (w2, b2), (w3, b3) = self.actor
+        own_in = own_shares if self.own_fixed is None else self.own_fixed
+        others_in = aligned if self.others_fixed is None else self.others_fixed
+        needs = np.concatenate([own_in, others_in])
+        a_end = self.split[3]
+        z = np.tanh(features[self.split[2] : a_end] + needs @ self.actor_needs)
+        (w2, b2), (w3, b3) = self.actor[1:]
         action = np.tanh(np.tanh(z @ w2 + b2) @ w3 + b3)
-        return action, (h, c), prediction
+        if not with_value:
+            return action, None
+        z = np.tanh(features[a_end:] + needs @ self.critic_needs)
+        (w2, b2), (w3, b3) = self.critic[1:]
+        return action, float((np.tanh(z @ w2 + b2) @ w3 + b3)[0])
+
+
+class TeamPolicy:
+    """All robots of one world, batch 1: each encodes, UAV and UGV swap their predictions
+    of this step (while linked), then each decides; mean actions."""
+
+    MATE = {"uav_0": "ugv_0", "ugv_0": "uav_0"}
+
+    def __init__(self, policies: dict[str, NumpyPolicy]) -> None:
+        self.policies = dict(policies)
+        self.states = {a: p.initial_state() for a, p in self.policies.items()}
+
+    def reset(self) -> None:
+        """A new episode: every LSTM state back to zeros."""
+        self.states = {a: p.initial_state() for a, p in self.policies.items()}
+
+    def __call__(self, obs: dict[str, dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
+        """One world's observations per agent -> its mean action ``[2]`` per agent."""
+        encoded = {}
+        for a, policy in self.policies.items():
+            encoded[a] = policy.encode(obs[a], self.states[a])
+            self.states[a] = encoded[a][1]
+        actions = {}
+        for a, policy in self.policies.items():
+            features, _, prediction = encoded[a]
+            mate = self.MATE.get(a)
+            link = float(obs[a]["comm"][0]) if "comm" in obs[a] else 0.0
+            mate_pred = encoded[mate][2] if mate in encoded else None
+            actions[a], _ = policy.decide(
+                features, prediction, obs[a]["own_needs"][3:6], mate_pred, link
+            )
+        return actions

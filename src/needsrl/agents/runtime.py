@@ -15,7 +15,7 @@ import torch
 from gymnasium import spaces
 
 from needsrl.agents.config import AgentConfig
-from needsrl.agents.networks import LSTMState, RobotNetwork
+from needsrl.agents.networks import FixedNeeds, LSTMState, RobotNetwork
 from needsrl.world.config import TEAM, UAV, UGV
 
 MATE = {UAV: UGV, UGV: UAV}
@@ -50,13 +50,28 @@ def link_of(obs: dict[str, torch.Tensor]) -> torch.Tensor:
 
 
 class NeedsAgents:
-    """One :class:`RobotNetwork` per robot, keyed by agent id; no parameters shared."""
+    """One :class:`RobotNetwork` per robot, keyed by agent id; no parameters shared.
+
+    ``configs`` maps each agent id to its :class:`AgentConfig` (a run gives the team one and
+    the target another); one AgentConfig serves every robot. ``fixed`` maps agent ids to
+    evaluation-time interventions (:class:`FixedNeeds`).
+    """
 
     def __init__(
-        self, obs_spaces: dict[str, spaces.Dict], config: AgentConfig, agents: list[str]
+        self,
+        obs_spaces: dict[str, spaces.Dict],
+        configs: AgentConfig | dict[str, AgentConfig],
+        agents: list[str],
+        fixed: dict[str, FixedNeeds] | None = None,
     ) -> None:
-        self.config, self.agents = config, list(agents)
-        self.networks = {a: RobotNetwork(obs_spaces[a], config, a in TEAM) for a in agents}
+        self.agents = list(agents)
+        if isinstance(configs, AgentConfig):
+            configs = dict.fromkeys(self.agents, configs)
+        self.configs = {a: configs[a] for a in self.agents}
+        self.networks = {
+            a: RobotNetwork(obs_spaces[a], self.configs[a], a in TEAM) for a in self.agents
+        }
+        self.fixed = dict(fixed or {})
 
     def initial_states(self, n: int) -> dict[str, LSTMState]:
         return {a: net.initial_state(n) for a, net in self.networks.items()}
@@ -69,34 +84,39 @@ class NeedsAgents:
         deterministic: bool = False,
         agents: list[str] | None = None,
     ) -> dict[str, Decision]:
-        """Decide for ``agents`` (default: all) in ``N`` worlds; ``starts [N]`` reset states."""
+        """Decide for ``agents`` (default: all) in ``N`` worlds; ``starts [N]`` reset states.
+
+        Every robot encodes first; then UAV and UGV swap their predictions (detached, only
+        while linked) and each decides.
+        """
         agents = agents or self.agents
-        features, new_states, predictions = {}, {}, {}
-        for a in agents:
-            net = self.networks[a]
-            h, c = net.recur(net.embed(obs[a]), states[a], starts)
-            features[a], new_states[a] = net.features(h), (h, c)
-            predictions[a] = net.predict_needs(features[a])
+        encoded = {a: self.networks[a].encode(obs[a], states[a], starts) for a in agents}
         out = {}
         for a in agents:
-            net, link = self.networks[a], link_of(obs[a])
+            features, state, prediction = encoded[a]
+            link = link_of(obs[a])
             mate = MATE.get(a)
-            if mate is not None and mate in predictions:
-                mate_pred = predictions[mate].detach() * link
+            if mate is not None and mate in encoded:
+                mate_pred = encoded[mate][2].detach() * link
             else:
-                mate_pred = torch.zeros_like(predictions[a])
-            aligned = net.align(predictions[a], mate_pred, link)
-            needs = net.needs_inputs(obs[a]["own_needs"][:, 3:6], aligned)
-            dist, value = net.decide(features[a], needs)
+                mate_pred = torch.zeros_like(prediction)
+            dist, value, aligned = self.networks[a].decide(
+                features,
+                prediction,
+                obs[a]["own_needs"][:, 3:6],
+                mate_pred,
+                link,
+                self.fixed.get(a),
+            )
             action = dist.mean if deterministic else dist.sample()
             out[a] = Decision(
                 action=action,
                 log_prob=dist.log_prob(action).sum(-1),
                 value=value,
-                prediction=predictions[a],
+                prediction=prediction,
                 mate_prediction=mate_pred,
                 aligned=aligned,
-                state=new_states[a],
+                state=state,
             )
         return out
 

@@ -127,6 +127,52 @@ def bench_simple_tag(seconds: float, seed: int = 0) -> Rate:
     return Rate(f"MPE {SIMPLE_TAG} (mpe2 {version}, 4 agents)", steps, elapsed)
 
 
+def bench_planner_and_frames(repeats: int = 20, seed: int = 0) -> list[tuple[str, float]]:
+    """Milliseconds per scripted planner build (``CostField``, best of ``repeats``) on the
+    default arena, a 60 m arena with 28 obstacles and a winding maze, and per rgb frame."""
+    from needsrl.policies.planning import CostField
+    from needsrl.world.layout import Layout, random_layout
+
+    def best_ms(call) -> float:
+        times = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            call()
+            times.append(time.perf_counter() - t0)
+        return min(times) * 1e3
+
+    rng = np.random.default_rng(seed)
+    default = random_layout(EnvConfig(), rng)
+    large = random_layout(EnvConfig(arena_size=60.0, n_obstacles=28), rng)
+    rows = []  # 8 walls of 18 squares open at alternate ends: the path winds 9 times
+    for k, y in enumerate(np.arange(-14.0, 15.0, 4.0)):
+        xs = np.arange(-19.0, 16.0, 2.0) if k % 2 == 0 else np.arange(-15.0, 20.0, 2.0)
+        rows += [(x, y, 2.0, 5.0) for x in xs]
+    maze = Layout(40.0, np.array(rows), 3.0)
+    corner = np.array([-18.5, -18.5])
+    out = [
+        (
+            "CostField, 40 m arena, aerial goal near a wall",
+            best_ms(lambda: CostField(default, corner, 0.4, aerial=True)),
+        ),
+        (
+            "CostField, 60 m arena, 28 obstacles, ground",
+            best_ms(lambda: CostField(large, np.array([-28.0, -28.0]), 0.4, aerial=False)),
+        ),
+        (
+            "CostField, winding maze (9 corridors)",
+            best_ms(lambda: CostField(maze, np.array([-19.0, -19.0]), 0.4, aerial=False)),
+        ),
+    ]
+    env = TrackingEnv(EnvConfig(), render_mode="rgb_array")
+    env.reset(seed=seed)
+    for _ in range(50):
+        env.step({a: np.full(2, 0.5, np.float32) for a in env.agents})
+    out.append(("rgb_array frame (400 x 400)", best_ms(env.render)))
+    env.close()
+    return out
+
+
 def machine() -> str:
     """A one-line description of the machine the figures come from."""
     cpu = platform.processor() or platform.machine()
@@ -170,4 +216,13 @@ def run(seconds: float = 8.0, num_envs: int = 16, seed: int = 0) -> str:
     lines.append(
         f"- goal >= {goal:,} env-steps/s in one process: {'met' if best >= goal else 'NOT met'}"
     )
+    tag_ms = 1e3 / tag.per_second
+    lines += [
+        "",
+        f"| scripted planner and rendering | ms | in {SIMPLE_TAG} steps |",
+        "|---|---:|---:|",
+    ]
+    lines += [
+        f"| {name} | {ms:.2f} | {ms / tag_ms:.2f} |" for name, ms in bench_planner_and_frames()
+    ]
     return "\n".join(lines)

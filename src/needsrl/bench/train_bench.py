@@ -26,45 +26,57 @@ from needsrl.training.config import TrainConfig
 from needsrl.training.trainer import Trainer
 
 
+def _ms(call, repeats: int) -> float:
+    """Milliseconds per call of ``call()`` over ``repeats`` calls, after a warm-up."""
+    for _ in range(min(200, repeats)):
+        call()
+    t0 = time.perf_counter()
+    for _ in range(repeats):
+        call()
+    return (time.perf_counter() - t0) / repeats * 1e3
+
+
 def latency(cfg: TrainConfig, repeats: int = 2000) -> dict[str, float]:
-    """Milliseconds per batch-1 decision of each robot: torch (1 thread) and NumPy paths."""
-    from needsrl.agents.numpy_policy import NumpyPolicy
+    """Milliseconds per batch-1 decision: each robot's torch ``act`` (1 thread) and NumPy
+    ``encode`` + ``decide`` pair, and the whole team step with the same-step exchange."""
+    from needsrl.agents.numpy_policy import NumpyPolicy, TeamPolicy
 
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     env = VectorTrackingEnv(cfg.env, 1)
     obs, _ = env.reset(seed=0)
-    agents = NeedsAgents(
-        {a: env.observation_space(a) for a in env.possible_agents}, cfg.agent, env.possible_agents
-    )
+    names = env.possible_agents
+    agents = NeedsAgents({a: env.observation_space(a) for a in names}, cfg.agent_configs(), names)
     t_obs = {a: to_torch(o) for a, o in obs.items()}
     states, starts = agents.initial_states(1), torch.zeros(1)
     out = {}
     with torch.inference_mode():
-        for a in env.possible_agents:
-            for _ in range(200):
-                agents.act(t_obs, states, starts, agents=[a])
-            t0 = time.perf_counter()
-            for _ in range(repeats):
-                agents.act(t_obs, states, starts, agents=[a])
-            out[f"{a}, torch (act: sample, log-prob, value)"] = (
-                (time.perf_counter() - t0) / repeats * 1e3
+        for a in names:
+            out[f"{a}, torch act (sample, log-prob, value)"] = _ms(
+                lambda a=a: agents.act(t_obs, states, starts, agents=[a]), repeats
             )
-        t0 = time.perf_counter()
-        for _ in range(repeats):
-            agents.act(t_obs, states, starts)
-        out["all three, torch, with the exchange"] = (time.perf_counter() - t0) / repeats * 1e3
-    for a in env.possible_agents:
-        shapes = {k: s.shape for k, s in env.observation_space(a).spaces.items()}
-        policy = NumpyPolicy(agents.networks[a], shapes)
-        one = {k: v[0] for k, v in obs[a].items()}
-        state, mate = policy.initial_state(), np.full(3, 1 / 3, np.float32)
-        for _ in range(200):
-            policy(one, state, mate)
-        t0 = time.perf_counter()
-        for _ in range(repeats):
-            policy(one, state, mate)
-        out[f"{a}, NumpyPolicy (mean action)"] = (time.perf_counter() - t0) / repeats * 1e3
+        out["all three, torch, with the exchange"] = _ms(
+            lambda: agents.act(t_obs, states, starts), repeats
+        )
+    policies = {
+        a: NumpyPolicy(
+            agents.networks[a], {k: s.shape for k, s in env.observation_space(a).spaces.items()}
+        )
+        for a in names
+    }
+    one = {a: {k: v[0] for k, v in obs[a].items()} for a in names}
+    mate = np.full(3, 1 / 3, np.float32)
+    for a, policy in policies.items():
+        state = policy.initial_state()
+        link = float(one[a]["comm"][0]) if "comm" in one[a] else 0.0
+
+        def pair(policy: NumpyPolicy = policy, a: str = a, state=state, link=link) -> None:
+            features, _, prediction = policy.encode(one[a], state)
+            policy.decide(features, prediction, one[a]["own_needs"][3:6], mate, link)
+
+        out[f"{a}, NumPy encode + decide (mean action)"] = _ms(pair, repeats)
+    team = TeamPolicy(policies)
+    out["all three, NumPy TeamPolicy, with the exchange"] = _ms(lambda: team(one), repeats)
     env.close()
     torch.set_num_threads(threads)
     return out

@@ -28,8 +28,13 @@ def cmd_render(args: argparse.Namespace) -> int:
         from needsrl.experiments.render_run import render_run
 
         target = args.target or "self"
-        print(json.dumps(render_run(args.run, args.out, target=target), default=str))
+        result = render_run(
+            args.run, args.out, target=target, checkpoint=args.checkpoint, episode=args.episode
+        )
+        print(json.dumps(result, default=str))
         return 0
+    if args.checkpoint != "last" or args.episode != 0:
+        raise InputError("--checkpoint and --episode: allowed only with --run (a trained team)")
     from needsrl.render.episode import render_episodes
 
     summaries = render_episodes(
@@ -113,6 +118,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
             args.target,
             sampled=mode == "sampled",
             checkpoint=args.checkpoint,
+            fix_own=args.fix_own,
+            fix_others=args.fix_others,
         )
         for mode in (["mean", "sampled"] if args.actions == "both" else [args.actions])
     ]
@@ -120,13 +127,27 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         print(json.dumps(results if len(results) > 1 else results[0], indent=2))
     else:
         for r in results:
+            fixed = "".join(
+                f", {k.replace('_', ' ')} {v}" for k in ("fix_own", "fix_others") if (v := r[k])
+            )
             print(
                 f"{r['run']} ({r['checkpoint']}: update {r['update']}) vs {r['target']} "
-                f"({r['actions']} actions, {r['episodes']} episodes): "
+                f"({r['actions']} actions{fixed}, {r['episodes']} episodes): "
                 f"success {r['success_rate']:.2f}, tracked {r['tracked_fraction']:.3f}, "
                 f"team return {r['team_return']:.1f}"
             )
     return 0
+
+
+def _positive(text: str) -> int:
+    """An argparse type: an integer >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"got {text!r}; allowed: an integer >= 1")
+    return value
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -137,7 +158,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     r = sub.add_parser("render", help="run scripted episodes; write a GIF and a needs plot each")
-    r.add_argument("--episodes", type=int, default=1, help="number of episodes (default 1)")
+    r.add_argument(
+        "--episodes", type=_positive, default=1, help="number of scripted episodes (default 1)"
+    )
     r.add_argument("--out", type=Path, default=Path("runs/render"), help="output folder")
     r.add_argument("--seed", type=int, default=0, help="seed of the first episode")
     r.add_argument("--team", default="greedy_pursuit", help="scripted policy of UAV and UGV")
@@ -150,6 +173,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--run", type=Path, help="render this trained run's team instead of scripted robots"
     )
     r.add_argument("--format", choices=["gif", "mp4"], default="gif", help="video format")
+    r.add_argument("--checkpoint", choices=["last", "best"], default="last", help="with --run")
+    r.add_argument(
+        "--episode",
+        type=int,
+        default=0,
+        help="with --run: which evaluation episode to render (0: needsrl evaluate's first)",
+    )
     _add_config_args(r)
     r.set_defaults(func=cmd_render)
 
@@ -168,14 +198,24 @@ def build_parser() -> argparse.ArgumentParser:
 
     e = sub.add_parser("evaluate", help="success rate of a trained team over 100-step episodes")
     e.add_argument("run", type=Path, help="run folder")
-    e.add_argument("--episodes", type=int, default=100)
+    e.add_argument("--episodes", type=_positive, default=100)
     e.add_argument("--target", default="self", help="self (the run's target) or a scripted policy")
     e.add_argument("--actions", choices=["mean", "sampled", "both"], default="both")
     e.add_argument(
         "--checkpoint",
         choices=["last", "best"],
         default="last",
-        help="last (checkpoint.pt) or best (best.pt: peak return against the sparring target)",
+        help="last (checkpoint.pt) or best (best.pt: the peak on held-out validation worlds)",
+    )
+    e.add_argument(
+        "--fix-own",
+        metavar="E,R,G",
+        help="fix the team's own need shares in its decision input (Fig. 3b)",
+    )
+    e.add_argument(
+        "--fix-others",
+        metavar="E,R,G",
+        help="fix the team's predicted target need shares in its decision input (Fig. 3a)",
     )
     e.add_argument("--json", action="store_true", help="print JSON")
     e.set_defaults(func=cmd_evaluate)
@@ -184,13 +224,13 @@ def build_parser() -> argparse.ArgumentParser:
         "bench", help="env speed, map/Bullet agreement, training speed, learning (BENCHMARKS.md)"
     )
     b.add_argument("what", choices=["env", "maps", "train", "learn"])
-    b.add_argument("--updates", type=int, default=8, help="timed PPO updates (train)")
+    b.add_argument("--updates", type=_positive, default=8, help="timed PPO updates (train)")
     b.add_argument("--minutes", type=float, default=30.0, help="training budget (learn)")
     b.add_argument("--out", type=Path, default=Path("runs/bench-learn"), help="run folder (learn)")
     b.add_argument("--seconds", type=float, default=8.0, help="seconds per measurement")
     b.add_argument("--num-envs", type=int, default=16, help="worlds in the vector env")
-    b.add_argument("--layouts", type=int, default=20, help="random layouts (maps)")
-    b.add_argument("--poses", type=int, default=25, help="poses per robot and layout (maps)")
+    b.add_argument("--layouts", type=_positive, default=20, help="random layouts (maps)")
+    b.add_argument("--poses", type=_positive, default=25, help="poses per robot and layout (maps)")
     b.add_argument("--seed", type=int, default=0)
     b.set_defaults(func=cmd_bench)
     return parser

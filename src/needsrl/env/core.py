@@ -17,11 +17,11 @@ import numpy as np
 from needsrl.configs import InputError
 from needsrl.env import spaces as S
 from needsrl.env.needs_step import NeedsModel
+from needsrl.env.spaces import make_sensors
 from needsrl.policies import Policy, make_policy, reset_policy
 from needsrl.sensing.maps import (
     TARGET_ROBOT,
     TEAM_ROBOT,
-    MapSensor,
     one_hot,
     terrain_boxes,
 )
@@ -32,15 +32,6 @@ from needsrl.world.physics import BulletWorld
 from needsrl.world.state import WorldState
 
 iA, iG, iT = (ROBOTS.index(a) for a in (UAV, UGV, TARGET))
-
-
-def make_sensors(config: EnvConfig) -> dict[str, MapSensor]:
-    """The semantic camera of each robot: the UAV looks down, the others ahead."""
-    return {
-        UAV: MapSensor(config.uav, top_down=True),
-        UGV: MapSensor(config.ugv, top_down=False),
-        TARGET: MapSensor(config.target, top_down=False),
-    }
 
 
 def acting_robots(config: EnvConfig, target_policy: str | Policy | None) -> list[str]:
@@ -108,6 +99,10 @@ class TrackingCore:
     def reset(self, index: int, seed: int | None = None) -> None:
         """Start a new episode in world ``index``; a seed restarts its random stream."""
         cfg = self.config
+        if seed is not None and (
+            isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0
+        ):
+            raise InputError(f"seed: got {seed!r}; allowed: None or an integer >= 0")
         if seed is not None or self.rngs[index] is None:
             self.rngs[index] = np.random.default_rng(seed)
         rng = self.rngs[index]
@@ -249,8 +244,15 @@ class TrackingCore:
         target_sees_ugv = self._front_sees(iT, iG)
         in_view = np.stack([uav_sees[:, 0], ugv_sees_t], 1)
         dest_d = np.hypot(*(self.destination - p[:, iT]).T)
+        # The target's camera looks ahead at ground level: it never sees the UAV overhead.
+        target_sees = np.stack([np.zeros_like(target_sees_ugv), target_sees_ugv], 1)
         n = self.needs_model(
-            self.needs_model.clearances(box_d, self.hits, p), team_d, to_target, in_view, dest_d
+            self.needs_model.clearances(box_d, self.hits, p),
+            team_d,
+            to_target,
+            in_view,
+            dest_d,
+            target_sees,
         )
         comm_link = team_d < cfg.comm_range
         tracked = in_view.any(1)
@@ -281,7 +283,7 @@ class TrackingCore:
                 extra[:, 1:] /= cfg.goal_scale
             else:
                 sees = in_view[:, i].astype(np.float64)
-                # Where the target is (the map's target cell as numbers), zeros out of view.
+                # Where the target is: its exact offset (not the map cell's), zeros out of view.
                 rel = (p[:, iT] - p[:, i]) * (sees / cfg.robot(a).obs_range)[:, None]
                 extra = np.stack(
                     [sees, cos_h[:, iT] * sees, sin_h[:, iT] * sees, rel[:, 0], rel[:, 1]], 1
@@ -295,7 +297,11 @@ class TrackingCore:
                 mate = UGV if a == UAV else UAV
                 link = comm_link.astype(np.float32)
                 o["comm_map"] = maps[mate] * comm_link[:, None, None, None].astype(np.uint8)
-                o["comm"] = np.concatenate([link[:, None], own[:, ROBOTS.index(mate)]], 1)
+                j = ROBOTS.index(mate)
+                pose = np.stack(
+                    [*((p[:, j] - p[:, i]) / cfg.comm_range).T, cos_h[:, j], sin_h[:, j]], 1
+                )
+                o["comm"] = np.concatenate([link[:, None], own[:, j], pose], 1).astype(np.float32)
                 o["comm"] *= link[:, None]
             obs[a] = o
         team_shares = n.shares[:, :2].mean(1)
@@ -314,6 +320,7 @@ class TrackingCore:
                 "step": self.steps.copy(),
             }
         rewards = {a: n.rewards[:, ROBOTS.index(a)] for a in self.agents}
+        self.last_needs = n  # every robot's, agent or not (rendering reads the target's)
         return Batch(obs, rewards, infos, np.zeros(self.num_envs, bool))
 
     def _maps(

@@ -61,12 +61,15 @@ class NeedsModel:
         target_distance: np.ndarray,
         in_view: np.ndarray,
         destination_distance: np.ndarray,
+        target_sees: np.ndarray | None = None,
     ) -> NeedsStep:
         """Needs, shares and rewards from the step's geometry.
 
         ``clearances [B, 3, H]``; ``team_distance [B]`` UAV-UGV; ``target_distance [B, 2]``
         UAV-target and UGV-target; ``in_view [B, 2]`` whether each sees the target;
-        ``destination_distance [B]`` target-destination.
+        ``destination_distance [B]`` target-destination. ``target_sees [B, 2]``, whether
+        the target sees UAV and UGV, is used with ``target_needs: sensed``: each pursuer's
+        Eq. 4 term then comes from the target's own view instead of the pursuer's.
         """
         cfg = self.config
         b = len(team_distance)
@@ -77,7 +80,14 @@ class NeedsModel:
             team_distance, cfg.comm_range, cfg.safety_distance
         )[:, None]
         needs[:, :2, 2] = growth
-        needs[:, 2, 1] = erg.target_relatedness_need(growth)
+        if cfg.target_needs == "sensed":
+            assert target_sees is not None, "target_needs: sensed needs the target's view"
+            sensed = erg.team_growth_need(
+                target_distance, target_sees, self.team_range, self.team_best
+            )
+            needs[:, 2, 1] = erg.target_relatedness_need(sensed)
+        else:
+            needs[:, 2, 1] = erg.target_relatedness_need(growth)
         needs[:, 2, 2] = erg.target_growth_need(destination_distance, cfg.goal_scale)
         deficits = np.concatenate(
             [

@@ -8,7 +8,7 @@ import numpy as np
 from gymnasium import spaces
 
 from needsrl.sensing.maps import N_CHANNELS, MapSensor
-from needsrl.world.config import TARGET, EnvConfig
+from needsrl.world.config import TARGET, UAV, UGV, EnvConfig
 
 TEAM_VECTOR = (
     "x", "y", "last_vx", "last_vy", "heading_cos", "heading_sin",
@@ -26,9 +26,32 @@ TARGET_VECTOR = (
 its destination's offset in world axes (the action's frame) and distance, / ``goal_scale``."""
 OWN_NEEDS = ("N_E", "N_R", "N_G", "share_E", "share_R", "share_G")
 """``"own_needs"``: the robot's raw ERG needs (Eqs. 1-5) and its need shares."""
-COMM = ("link", "mate_N_E", "mate_N_R", "mate_N_G", "mate_share_E", "mate_share_R", "mate_share_G")
-"""``"comm"`` (team only): 1 while UAV and UGV are within comm_range, and the teammate's
-own needs; all zeros out of range (``"comm_map"`` likewise holds the teammate's map)."""
+COMM = (
+    "link", "mate_N_E", "mate_N_R", "mate_N_G", "mate_share_E", "mate_share_R", "mate_share_G",
+    "mate_dx", "mate_dy", "mate_heading_cos", "mate_heading_sin",
+)  # fmt: skip
+"""``"comm"`` (team only): 1 while UAV and UGV are within comm_range, the teammate's own
+needs, and its pose (offset from this robot in world axes / comm_range, and heading), which
+registers ``"comm_map"`` (the teammate's map, in the teammate's frame); all zeros out of range."""
+
+
+MATES = {UAV: UGV, UGV: UAV, TARGET: None}
+"""Each robot's teammate (the target has none)."""
+
+
+def make_sensors(config: EnvConfig) -> dict[str, MapSensor]:
+    """The semantic camera of each robot: the UAV looks down, the others ahead."""
+    return {
+        UAV: MapSensor(config.uav, top_down=True),
+        UGV: MapSensor(config.ugv, top_down=False),
+        TARGET: MapSensor(config.target, top_down=False),
+    }
+
+
+def observation_spaces(config: EnvConfig, agents: list[str]) -> dict[str, spaces.Dict]:
+    """Each agent's observation space, from the config alone (no world is built)."""
+    sensors = make_sensors(config)
+    return {a: observation_space(config, a, sensors, MATES[a]) for a in agents}
 
 
 def n_obstacles(config: EnvConfig) -> int:
@@ -73,9 +96,10 @@ def observation_space(
     if mate is not None:
         mate_low, mate_high = needs_bounds(config, mate)
         parts["comm_map"] = map_space(sensors[mate])
+        pose = np.ones(4, np.float32)  # offset / comm_range and heading: within [-1, 1]
         parts["comm"] = spaces.Box(
-            np.concatenate([[0], np.minimum(mate_low, 0)]).astype(np.float32),
-            np.concatenate([[1], np.maximum(mate_high, 0)]).astype(np.float32),
+            np.concatenate([[0], np.minimum(mate_low, 0), -pose]).astype(np.float32),
+            np.concatenate([[1], np.maximum(mate_high, 0), pose]).astype(np.float32),
             dtype=np.float32,
         )
     return spaces.Dict(parts)

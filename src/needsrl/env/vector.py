@@ -23,7 +23,7 @@ from needsrl.configs import InputError, from_dict, to_dict
 from needsrl.env import spaces as S
 from needsrl.env.core import TrackingCore, acting_robots, check_actions, make_sensors
 from needsrl.policies import Policy
-from needsrl.world.config import TARGET, UAV, UGV, EnvConfig
+from needsrl.world.config import ROBOTS, TARGET, UAV, UGV, EnvConfig
 from needsrl.world.state import WorldState
 
 Nested = dict[str, dict[str, np.ndarray]]
@@ -100,11 +100,13 @@ class StepResult:
     final_info: Nested
 
 
-def _step_autoreset(core: TrackingCore, actions: np.ndarray) -> StepResult:
+def _step_autoreset(core: TrackingCore, actions: np.ndarray, autoreset: bool = True) -> StepResult:
+    if not autoreset and (core.steps >= core.config.max_steps).any():
+        raise InputError("step: an episode has ended and autoreset is off; call reset() first")
     batch = core.step(actions)
     final_obs, final_info = batch.obs, batch.infos
     obs, infos = batch.obs, batch.infos
-    if batch.done.any():
+    if autoreset and batch.done.any():
         for b in np.flatnonzero(batch.done):
             core.reset(b)
         fresh = core.observe()  # worlds that did not reset observe exactly as before
@@ -112,7 +114,7 @@ def _step_autoreset(core: TrackingCore, actions: np.ndarray) -> StepResult:
     return StepResult(obs, batch.rewards, batch.done.copy(), infos, final_obs, final_info)
 
 
-def _worker(conn: Any, config: dict, num_envs: int, target_policy: Any) -> None:
+def _worker(conn: Any, config: dict, num_envs: int, target_policy: Any, autoreset: bool) -> None:
     core = TrackingCore(from_dict(EnvConfig, config), num_envs, target_policy)
     try:
         while True:
@@ -123,7 +125,7 @@ def _worker(conn: Any, config: dict, num_envs: int, target_policy: Any) -> None:
                 batch = core.observe()
                 conn.send((batch.obs, batch.infos))
             elif cmd == "step":
-                conn.send(_step_autoreset(core, data))
+                conn.send(_step_autoreset(core, data, autoreset))
             elif cmd == "close":
                 break
     except (EOFError, KeyboardInterrupt):
@@ -150,14 +152,17 @@ class VectorTrackingEnv:
         target_policy: str | Policy | None = None,
         workers: int = 0,
         context: str = "spawn",
+        autoreset: bool = True,
     ) -> None:
+        """``autoreset=False`` keeps a world at its last step when its episode ends (for
+        evaluation and rendering: the final state stays visible); ``reset()`` restarts it."""
         self.config = config = config or EnvConfig()
         if not isinstance(num_envs, int) or num_envs < 1:
             raise InputError(f"num_envs: got {num_envs!r}; allowed: an integer >= 1")
         if not isinstance(workers, int) or not 0 <= workers <= num_envs:
             raise InputError(f"workers: got {workers!r}; allowed: 0 (in-process) to num_envs")
         check_num_envs(num_envs, workers)
-        self.num_envs, self.workers = num_envs, workers
+        self.num_envs, self.workers, self.autoreset = num_envs, workers, autoreset
         self._core: TrackingCore | None = None
         self._conns: list[Any] = []
         self._procs: list[Any] = []
@@ -173,7 +178,9 @@ class VectorTrackingEnv:
             for n in sizes:
                 parent, child = ctx.Pipe()
                 proc = ctx.Process(
-                    target=_worker, args=(child, to_dict(config), n, target_policy), daemon=True
+                    target=_worker,
+                    args=(child, to_dict(config), n, target_policy, autoreset),
+                    daemon=True,
                 )
                 proc.start()
                 child.close()
@@ -218,6 +225,33 @@ class VectorTrackingEnv:
             raise NotImplementedError("world_state needs the in-process vector env (workers=0)")
         return self._core.world_state(index)
 
+    def render_frame(self, index: int = 0) -> np.ndarray:
+        """World ``index`` as an RGB frame ``[H, W, 3]`` with its trails (in-process only)."""
+        if self._core is None:
+            raise NotImplementedError("render_frame needs the in-process vector env (workers=0)")
+        from needsrl.render.frame import draw_frame  # Pillow only when rendering
+
+        core = self._core
+        steps = min(int(core.steps[index]), self.config.max_steps)
+        state = core.world_state(index)
+        link = float(np.hypot(*(state.positions[UAV] - state.positions[UGV])))
+        return draw_frame(state, core.trails[index, : steps + 1], link < self.config.comm_range)
+
+    def robot_needs(self, index: int = 0) -> dict[str, dict[str, np.ndarray]]:
+        """World ``index``'s needs, shares and reward of every robot at the last step,
+        agents or not (in-process only; privileged, like ``world_state``)."""
+        if self._core is None:
+            raise NotImplementedError("robot_needs needs the in-process vector env (workers=0)")
+        n = self._core.last_needs
+        return {
+            a: {
+                "needs": n.needs[index, i],
+                "shares": n.shares[index, i],
+                "reward": n.rewards[index, i],
+            }
+            for i, a in enumerate(ROBOTS)
+        }
+
     def episode_starts(self) -> list[dict]:
         """Per world, the random state its current episode started from (in-process only)."""
         if self._core is None:
@@ -239,7 +273,7 @@ class VectorTrackingEnv:
         """``actions[agent]`` of shape ``[num_envs, 2]``; returns the 5-tuple, batched."""
         acts = check_actions(actions, self.possible_agents, self.num_envs)
         if self._core is not None:
-            r = _step_autoreset(self._core, acts)
+            r = _step_autoreset(self._core, acts, self.autoreset)
         else:
             self._send("step", self._split(acts))
             parts: list[StepResult] = self._gather()

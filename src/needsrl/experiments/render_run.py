@@ -1,4 +1,8 @@
-"""Play one episode of a trained run and write its GIF, needs plot and needs CSV."""
+"""Play one evaluation episode of a trained run and write its GIF, needs plot and needs CSV.
+
+The episode is evaluation episode ``episode`` (0 by default) of ``needsrl evaluate``: the
+same loop, seeds and target policy, in a one-world env.
+"""
 
 from __future__ import annotations
 
@@ -6,70 +10,82 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import torch
 
-from needsrl.agents.runtime import to_torch
-from needsrl.env.tracking import TrackingEnv
-from needsrl.experiments.evaluate import EVAL_SEED, load_agents, load_run
-from needsrl.policies import make_policy, reset_policy
+from needsrl.configs import InputError
+from needsrl.env.core import acting_robots
+from needsrl.env.vector import VectorTrackingEnv
+from needsrl.experiments.episodes import NetworkActor, play_episodes
+from needsrl.experiments.evaluate import EVAL_SEED, load_agents, load_run, opponent
 from needsrl.render.episode import EpisodeRecord, plot_needs, write_gif, write_needs_csv
-from needsrl.world.config import ROBOTS, TARGET, TEAM
+from needsrl.world.config import ROBOTS, TARGET
+
+OUTPUTS = ("episode.gif", "episode_needs.png", "episode_needs.csv")
+"""The files render_run writes into its output folder."""
 
 
 def render_run(
-    run: str | Path, out_dir: str | Path, target: str = "self", seed: int = EVAL_SEED
+    run: str | Path,
+    out_dir: str | Path,
+    target: str = "self",
+    checkpoint: str = "last",
+    episode: int = 0,
+    seed: int = EVAL_SEED,
 ) -> dict[str, Any]:
-    """One evaluation episode of ``run``'s team (mean actions) against ``target``:
+    """Evaluation episode ``episode`` of ``run``'s team (mean actions) against ``target``:
     ``self`` (the run's own target) or a scripted policy name."""
     out = Path(out_dir)
-    cfg, ckpt, scripted = load_run(run, target)
-    env = TrackingEnv(cfg.env, render_mode="rgb_array")  # every robot an agent; we drive all
-    learned = list(TEAM) if scripted else list(ROBOTS)
-    agents = load_agents(cfg, ckpt, {a: env.observation_space(a) for a in learned}, source=run)
-    target_policy = make_policy(scripted) if scripted else None
-    if target_policy is not None:
-        reset_policy(target_policy, np.random.default_rng(seed))
-    obs, infos = env.reset(seed=seed)
-    states, starts = agents.initial_states(1), torch.ones(1)
-    frames = [env.render()]
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out: {out} is a file; allowed: a folder (created if missing)")
+    if not isinstance(episode, int) or episode < 0:
+        raise InputError(f"episode: got {episode!r}; allowed: an integer >= 0")
+    cfg, ckpt = load_run(run, checkpoint)
+    scripted = opponent(cfg, target)
+    agents = load_agents(cfg, ckpt, acting_robots(cfg.env, scripted), run)
+    env = VectorTrackingEnv(cfg.env, 1, target_policy=scripted, autoreset=False)
     log: dict[str, dict[str, list]] = {
         k: {a: [] for a in ROBOTS} for k in ("needs", "shares", "rewards")
     }
-    tracked = []
-    while env.agents:
-        batch = {a: to_torch({k: v[None] for k, v in obs[a].items()}) for a in learned}
-        with torch.inference_mode():
-            dec = agents.act(batch, states, starts, deterministic=True)
-        actions = {a: d.action.numpy()[0] for a, d in dec.items()}
-        if target_policy is not None:
-            actions[TARGET] = target_policy(env.world_state(), TARGET)
-        states, starts = {a: d.state for a, d in dec.items()}, torch.zeros(1)
-        obs, rewards, _, _, infos = env.step(actions)
-        frames.append(env.render())
-        for a in ROBOTS:
-            log["needs"][a].append(infos[a]["needs"])
-            log["shares"][a].append(infos[a]["shares"])
-            log["rewards"][a].append(rewards[a])
-        tracked.append(bool(infos[TARGET]["tracked"]))
-    env.close()
+    tracked: list[bool] = []
+    frames: list[np.ndarray] = []
+
+    def record(env: VectorTrackingEnv, rewards: dict, infos: dict) -> None:
+        frames.append(env.render_frame(0))
+        for a, values in env.robot_needs(0).items():
+            log["needs"][a].append(values["needs"])
+            log["shares"][a].append(values["shares"])
+            log["rewards"][a].append(float(values["reward"]))
+        tracked.append(bool(infos[env.possible_agents[0]]["tracked"][0]))
+
+    class Recording(NetworkActor):
+        def reset(self, env: VectorTrackingEnv, seed: int) -> None:
+            super().reset(env, seed)
+            frames.append(env.render_frame(0))  # the start, before the first step
+
+    try:
+        result = play_episodes(env, 1, Recording(agents), seed + episode, on_step=record)
+    finally:
+        env.close()
     rewards = {a: np.array(r) for a, r in log["rewards"].items()}
-    record = EpisodeRecord(
+    record_ = EpisodeRecord(
         frames=frames,
         needs={a: np.array(v) for a, v in log["needs"].items()},
         shares={a: np.array(v) for a, v in log["shares"].items()},
         rewards=rewards,
         tracked=np.array(tracked),
-        success=bool(infos[TARGET]["success"]),
-        tracked_fraction=float(infos[TARGET]["tracked_fraction"]),
+        success=bool(result.success[0]),
+        tracked_fraction=float(result.tracked_fraction[0]),
         returns={a: float(r.sum()) for a, r in rewards.items()},
     )
     out.mkdir(parents=True, exist_ok=True)
     return {
-        "video": str(write_gif(record.frames, out / "episode.gif")),
-        "needs_plot": str(plot_needs(record, out / "episode_needs.png")),
-        "needs_csv": str(write_needs_csv(record, out / "episode_needs.csv")),
+        "video": str(write_gif(record_.frames, out / OUTPUTS[0])),
+        "needs_plot": str(plot_needs(record_, out / OUTPUTS[1])),
+        "needs_csv": str(write_needs_csv(record_, out / OUTPUTS[2])),
+        "checkpoint": checkpoint,
+        "episode": episode,
         "target": scripted or "self (trained target)",
-        "success": record.success,
-        "tracked_fraction": record.tracked_fraction,
-        "returns": record.returns,
+        "success": record_.success,
+        "tracked_fraction": record_.tracked_fraction,
+        "team_return": float(sum(np.sum(rewards[a]) for a in ROBOTS if a != TARGET)),
+        "returns": record_.returns,
     }

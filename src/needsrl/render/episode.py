@@ -67,8 +67,9 @@ def run_episode(
 ) -> EpisodeRecord:
     """Play one episode of ``env`` (``render_mode="rgb_array"``, all robots agents).
 
-    Each robot gets its own policy instance from ``make_policy`` (a callable is shared as
-    given), reset with ``np.random.default_rng(seed + k)`` for robot index ``k``.
+    Each robot gets its own policy instance from ``make_policy`` (a callable instance is
+    deep-copied per robot), reset with ``np.random.default_rng(seed + k)`` for robot
+    index ``k``.
     """
     if env.render_mode != "rgb_array":
         raise InputError(f"env.render_mode: got {env.render_mode!r}; allowed: 'rgb_array'")
@@ -77,11 +78,13 @@ def run_episode(
             f"env.possible_agents: got {env.possible_agents}; allowed: {list(ROBOTS)} "
             "(build the env without target_policy so that this function drives the target)"
         )
-    policies = {a: make_policy(team_policy if a in TEAM else target_policy) for a in ROBOTS}
+    _, infos = env.reset(seed=seed)  # first: it refuses a bad seed by name
+    policies = {
+        a: make_policy(team_policy if a in TEAM else target_policy, fresh=True) for a in ROBOTS
+    }
     for k, a in enumerate(ROBOTS):
         reset_policy(policies[a], np.random.default_rng(seed + k))
 
-    _, infos = env.reset(seed=seed)
     frames = [env.render()]
     needs: dict[str, list] = {a: [] for a in ROBOTS}
     shares: dict[str, list] = {a: [] for a in ROBOTS}

@@ -10,8 +10,19 @@ import torch
 
 from needsrl.configs import InputError
 
-FORMAT = 2
-"""Version of the checkpoint layout; bumped when it changes (2: networks gained a LayerNorm)."""
+FORMAT = 3
+"""Version of the checkpoint layout; bumped when it changes (2: networks gained a LayerNorm;
+3: networks read the teammate's needs and pose, team and target have their own configs)."""
+FORMAT_NOTE = "format 3: networks read the teammate's needs and pose; team_agent and target_agent"
+KEYS = {
+    "networks": ("version", "config", "networks", "counters"),
+    "resume": (
+        "version", "config", "networks", "counters", "optimizers", "torch_rng", "generator",
+        "episode_starts", "best",
+    ),
+}  # fmt: skip
+"""What each use of a checkpoint needs: networks (evaluate, best.pt, a frozen target) or a
+whole training state (resume: only checkpoint.pt has one)."""
 
 
 def save_checkpoint(path: str | Path, payload: dict[str, Any]) -> None:
@@ -26,8 +37,9 @@ def save_checkpoint(path: str | Path, payload: dict[str, Any]) -> None:
     os.replace(tmp, path)
 
 
-def load_checkpoint(path: str | Path) -> dict[str, Any]:
-    """Read a checkpoint; a missing, corrupt or foreign file raises :class:`InputError` saying why."""
+def load_checkpoint(path: str | Path, kind: str = "networks") -> dict[str, Any]:
+    """Read a checkpoint with what ``kind`` (a key of :data:`KEYS`) needs; a missing,
+    corrupt, foreign or incomplete file raises :class:`InputError` saying why."""
     path = Path(path)
     if path.is_dir():
         path = path / "checkpoint.pt"
@@ -41,7 +53,14 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
         ) from err
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         found = data.get("format") if isinstance(data, dict) else type(data).__name__
-        raise InputError(f"{path}: checkpoint format {found!r}; this needsrl reads format {FORMAT}")
+        raise InputError(
+            f"{path}: checkpoint format {found!r}; this needsrl reads format {FORMAT} "
+            f"({FORMAT_NOTE}); train the run again"
+        )
+    missing = [k for k in KEYS[kind] if k not in data]
+    if missing:
+        use = "resume a run (only a run's checkpoint.pt can)" if kind == "resume" else "be loaded"
+        raise InputError(f"{path}: holds no {', '.join(missing)}, so it cannot {use}")
     return data
 
 

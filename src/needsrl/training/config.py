@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 from needsrl.agents.config import AgentConfig
 from needsrl.configs import check, check_finite
 from needsrl.policies import POLICIES
-from needsrl.world.config import EnvConfig
+from needsrl.world.config import TARGET, UAV, UGV, EnvConfig
+
+MAX_TRAIN_WORLDS = 1024
+"""Most worlds one run steps (each holds a Bullet client of tens of MB)."""
 
 
 @dataclass(frozen=True)
@@ -16,8 +21,10 @@ class TrainConfig:
 
     env: EnvConfig = field(default_factory=EnvConfig)
     """The tracking world."""
-    agent: AgentConfig = field(default_factory=AgentConfig)
-    """Every robot's network (each robot has its own copy)."""
+    team_agent: AgentConfig = field(default_factory=AgentConfig)
+    """The networks of UAV and UGV (each its own copy); the ablations of Figs. 3-4 set this one."""
+    target_agent: AgentConfig = field(default_factory=AgentConfig)
+    """The target's network: its full model (all needs) by default, whatever the team's ablation."""
     target: str = "learn"
     """The target: learn (its own PPO, Eq. 7, the paper's setting), frozen (a checkpoint's), or a scripted policy name."""
     target_checkpoint: str | None = None
@@ -69,25 +76,60 @@ class TrainConfig:
     thread each (the small networks use one thread each better than two threads together)."""
     checkpoint_every: int = 10
     """Write a checkpoint every this many updates (and at the end)."""
-    best_window: int = 10
-    """Also keep best.pt: the networks where the team's mean return against the sparring
-    target over the last this many updates peaked (0: off; needs sparring worlds)."""
+    select_every: int = 10
+    """Every this many updates, score the team (mean actions) on held-out validation worlds and keep best.pt where that score peaks (0: off)."""
+    select_episodes: int = 20
+    """Validation episodes per selection (seeds from 2,000,000: neither training nor evaluation seeds)."""
+    select_target: str = "to_destination"
+    """The scripted target of the validation episodes; not evasive, the opponent of the reported evaluation, so that the selection is not tuned to it."""
+
+    RENAMED_FIELDS: ClassVar[dict[str, str]] = {
+        "best_window": "replaced in needsrl 0.2 by select_every, select_episodes and "
+        "select_target: best.pt is now chosen on held-out validation worlds against a "
+        "scripted target other than the evaluation's",
+        "agent": "split into team_agent (UAV and UGV: the ablations) and target_agent (the "
+        "target, its full model by default) in needsrl 0.2, so that an ablation changes the "
+        "team alone; write team_agent.FIELD (or target_agent.FIELD). A run folder of needsrl "
+        "0.1 cannot be loaded: its networks read fewer inputs; train it again",
+    }
+    """Fields of earlier versions, with what replaced them (refused by name on load)."""
 
     def __post_init__(self) -> None:
         check_finite(self)
         allowed = ("learn", "frozen", *sorted(POLICIES))
         check(self.target in allowed, "target", f"one of {allowed}", self.target)
         check(
-            self.target != "frozen" or self.target_checkpoint is not None,
+            (self.target == "frozen") == (self.target_checkpoint is not None),
             "target_checkpoint",
-            "a run folder or checkpoint file when target is frozen",
+            "a run folder or checkpoint file when target is frozen, else null",
             self.target_checkpoint,
         )
+        # One switch decides who drives the target: the run's target field.
         check(
-            self.target == "learn" or self.target == "frozen" or self.env.target_policy is None,
+            self.env.target_policy is None,
             "env.target_policy",
-            "null (the run's target option picks the target's policy)",
+            f"null in a training run: the run's target field ({self.target!r}) decides who "
+            "drives the target (e.g. target=evasive)",
             self.env.target_policy,
+        )
+        check(
+            isinstance(self.seed, int) and self.seed >= 0,
+            "seed",
+            "an integer >= 0 (NumPy seeds are non-negative)",
+            self.seed,
+        )
+        check(
+            isinstance(self.num_envs, int) and 1 <= self.num_envs <= MAX_TRAIN_WORLDS,
+            "num_envs",
+            f"an integer from 1 to {MAX_TRAIN_WORLDS} (each world holds its own Bullet client)",
+            self.num_envs,
+        )
+        cores = os.cpu_count() or 1
+        check(
+            isinstance(self.torch_threads, int) and 1 <= self.torch_threads <= max(cores, 2),
+            "torch_threads",
+            f"an integer from 1 to {max(cores, 2)} (this machine's cores)",
+            self.torch_threads,
         )
         check(
             self.sparring_policy in POLICIES,
@@ -139,8 +181,24 @@ class TrainConfig:
         for f in ("ent_coef", "vf_coef", "needs_coef"):
             v = getattr(self, f)
             check(v >= 0, f, "a number >= 0", v)
-        check(self.torch_threads >= 1, "torch_threads", "an integer >= 1", self.torch_threads)
-        check(self.best_window >= 0, "best_window", "an integer >= 0", self.best_window)
+        check(
+            isinstance(self.select_every, int) and self.select_every >= 0,
+            "select_every",
+            "an integer >= 0",
+            self.select_every,
+        )
+        check(
+            isinstance(self.select_episodes, int) and self.select_episodes >= 1,
+            "select_episodes",
+            "an integer >= 1",
+            self.select_episodes,
+        )
+        check(
+            self.select_target in POLICIES and self.select_target != "greedy_pursuit",
+            "select_target",
+            f"a scripted target policy, one of {sorted(set(POLICIES) - {'greedy_pursuit'})}",
+            self.select_target,
+        )
         check(
             self.checkpoint_every >= 1, "checkpoint_every", "an integer >= 1", self.checkpoint_every
         )
@@ -150,6 +208,10 @@ class TrainConfig:
             "null or a number > 0",
             self.max_minutes,
         )
+
+    def agent_configs(self) -> dict[str, AgentConfig]:
+        """Each robot's AgentConfig by agent id: the team's for UAV and UGV, the target's."""
+        return {UAV: self.team_agent, UGV: self.team_agent, TARGET: self.target_agent}
 
     @property
     def sparring_worlds(self) -> int:

@@ -9,7 +9,11 @@ from pathlib import Path
 class RunLogger:
     """Writes one record per update to ``metrics.jsonl`` and to TensorBoard scalars."""
 
-    def __init__(self, out_dir: Path, tensorboard: bool = True) -> None:
+    def __init__(
+        self, out_dir: Path, tensorboard: bool = True, purge_step: int | None = None
+    ) -> None:
+        """``purge_step``: TensorBoard drops the events of this step and later that an
+        earlier, interrupted session wrote (a resumed run writes them again)."""
         self.path = out_dir / "metrics.jsonl"
         self.writer = None
         if tensorboard:
@@ -18,7 +22,7 @@ class RunLogger:
             except ImportError:  # tensorboard is in the train extra; JSONL always works
                 SummaryWriter = None
             if SummaryWriter is not None:
-                self.writer = SummaryWriter(str(out_dir / "tb"))
+                self.writer = SummaryWriter(str(out_dir / "tb"), purge_step=purge_step)
 
     def log(self, step: int, metrics: dict[str, float]) -> None:
         with open(self.path, "a") as f:

@@ -69,19 +69,26 @@ def to_sequences(data: RobotRollout, seq_len: int) -> Sequences:
 def forward_sequences(
     net: RobotNetwork, seq: Sequences
 ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
-    """Replay sequences: log-probs, entropies, values ``[L, B]`` and aligned needs ``[L, B, 3]``."""
+    """Replay sequences: log-probs, entropies, values ``[L, B]`` and aligned needs ``[L, B, 3]``.
+
+    The same ``encode`` / ``decide`` pair as the rollout's, with the teammate's prediction
+    the robot received at each step (stored in the rollout) in place of the live exchange.
+    """
     length, b = seq.actions.shape[:2]
-    flat = {k: v.reshape(length * b, *v.shape[2:]) for k, v in seq.obs.items()}
-    x = net.embed(flat).reshape(length, b, -1)  # the CNN and MLP run once for all steps
-    state = seq.init_states
-    features = []
-    for t in range(length):
-        state = net.recur(x[t], state, seq.starts[t])
-        features.append(state[0])
-    feats = net.features(torch.stack(features).reshape(length * b, -1))
+    features, prediction = net.encode_sequence(seq.obs, seq.init_states, seq.starts)
+    flat = {
+        k: v.reshape(length * b, *v.shape[2:])
+        for k in ("own_needs", "comm")
+        if (v := seq.obs.get(k)) is not None
+    }
     link = flat["comm"][:, :1] if "comm" in flat else torch.zeros(length * b, 1)
-    aligned = net.align(net.predict_needs(feats), seq.mate_predictions.reshape(-1, 3), link)
-    dist, value = net.decide(feats, net.needs_inputs(flat["own_needs"][:, 3:6], aligned))
+    dist, value, aligned = net.decide(
+        features,
+        prediction,
+        flat["own_needs"][:, 3:6],
+        seq.mate_predictions.reshape(length * b, 3),
+        link,
+    )
     actions = seq.actions.reshape(length * b, 2)
     log_prob = dist.log_prob(actions).sum(-1).reshape(length, b)
     entropy = dist.entropy().sum(-1).reshape(length, b)
@@ -130,7 +137,9 @@ def ppo_update(
             ).mean()
             v_loss = 0.5 * (value - mb.returns).pow(2).mean()
             ent = entropy.mean()
-            if train_needs:  # Eq. 8: Huber loss of the aligned prediction
+            # Eq. 8: Huber loss of the aligned prediction. Shares lie in [0, 1], so with the
+            # paper's delta = 1.5 every error is in the quadratic part: 0.5 * error^2.
+            if train_needs:
                 needs_loss = F.huber_loss(aligned, mb.labels, delta=net.config.huber_delta)
             else:
                 needs_loss = torch.zeros(())

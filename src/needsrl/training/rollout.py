@@ -8,6 +8,8 @@ import numpy as np
 import torch
 from gymnasium import spaces
 
+from needsrl.world.config import TARGET, TEAM
+
 
 @dataclass
 class RobotRollout:
@@ -82,3 +84,55 @@ def gae(
         running = delta + gamma * lam * alive * running
         adv[t] = running
     return adv, adv + values
+
+
+class EpisodeStats:
+    """Returns and outcomes of the episodes that end during one rollout.
+
+    ``learned [N]`` marks the worlds where the learning target plays; the others are
+    sparring worlds. The target's return counts its own worlds only.
+    """
+
+    def __init__(self, agents: list[str], num_envs: int, learned: np.ndarray) -> None:
+        self.agents, self.learned = list(agents), learned
+        self.running = {a: np.zeros(num_envs) for a in self.agents}
+        self.returns: dict[str, list[float]] = {a: [] for a in self.agents}
+        self.success: list[float] = []
+        self.tracked: list[float] = []
+        self.sparring_team: list[float] = []
+        self.sparring_success: list[float] = []
+
+    def add(self, rewards: dict[str, np.ndarray], infos: dict, done: np.ndarray) -> None:
+        """One step's rewards ``[N]`` per agent; ``done [N]`` ends those worlds' episodes."""
+        for a in self.agents:
+            self.running[a] += rewards[a]
+        if not done.any():
+            return
+        own, sparring = done & self.learned, done & ~self.learned
+        team = sum(self.running[a] for a in self.agents if a in TEAM)
+        for a in self.agents:
+            counted = own if a == TARGET else done
+            self.returns[a] += self.running[a][counted].tolist()
+            self.running[a][done] = 0.0
+        final = infos["final_info"][self.agents[0]]
+        self.success += final["success"][own].tolist()
+        self.tracked += final["tracked_fraction"][own].tolist()
+        if isinstance(team, np.ndarray):  # an env without team robots (tests) has none
+            self.sparring_team += team[sparring].tolist()
+        self.sparring_success += final["success"][sparring].tolist()
+
+    def summary(self) -> dict[str, float]:
+        """``charts/...`` means of the episodes that ended (empty when none did)."""
+        out: dict[str, float] = {}
+        if self.success:
+            out["charts/success_rate"] = float(np.mean(self.success))
+            out["charts/tracked_fraction"] = float(np.mean(self.tracked))
+            out["charts/episodes"] = len(self.success)
+            for a, r in self.returns.items():
+                out[f"charts/return_{a}"] = float(np.mean(r))
+            team = [a for a in self.agents if a in TEAM]
+            out["charts/team_return"] = float(sum(np.mean(self.returns[a]) for a in team))
+        if self.sparring_success:
+            out["charts/success_rate_sparring"] = float(np.mean(self.sparring_success))
+            out["charts/team_return_sparring"] = float(np.mean(self.sparring_team))
+        return out

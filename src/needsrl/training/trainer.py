@@ -3,8 +3,9 @@
 Each update: collect ``rollout_steps`` decisions in ``num_envs`` worlds (inference batched
 per robot, the team exchanging predictions at each step), then run each robot's own PPO
 update on its own data with its own Adam (side by side in threads: ``parallel_updates``).
-Updates end on episode boundaries, which is where checkpoints are written, so a resumed run
-continues exactly as an uninterrupted one.
+Updates end on episode boundaries, and checkpoints are written there and only there: an
+exception or a second Ctrl-C inside an update leaves the last checkpoint as it was, so a
+resumed run always continues from a state that existed, exactly as an uninterrupted one.
 """
 
 from __future__ import annotations
@@ -21,19 +22,26 @@ import torch
 from tqdm import tqdm
 
 import needsrl
-from needsrl.agents.runtime import NeedsAgents, to_torch
+from needsrl.agents.runtime import Decision, NeedsAgents, to_torch
 from needsrl.configs import InputError, save_yaml, to_dict
 from needsrl.env.vector import VectorTrackingEnv
+from needsrl.experiments.episodes import NetworkActor, play_episodes
 from needsrl.policies import make_policy, reset_policy
 from needsrl.training.checkpoint import load_checkpoint, load_network, save_checkpoint
 from needsrl.training.config import TrainConfig
 from needsrl.training.logger import RunLogger
 from needsrl.training.ppo import ppo_update, sequence_orders
-from needsrl.training.rollout import RobotRollout, gae
+from needsrl.training.rollout import EpisodeStats, RobotRollout, gae
 from needsrl.world.config import TARGET, TEAM
 
 RESUMABLE = ("total_env_steps", "max_minutes", "checkpoint_every")
 """Fields a resumed run may change; any other difference from the saved config is refused."""
+SELECT_SEED = 2_000_000
+"""First seed of the validation worlds that pick best.pt: neither the training seeds
+(``seed`` on) nor the evaluation seeds (``EVAL_SEED`` = 1,000,000 on)."""
+
+Obs = dict[str, dict[str, torch.Tensor]]
+"""Per agent, each observation key as a tensor ``[N, ...]``."""
 
 
 def config_differences(a: dict, b: dict, prefix: str = "") -> list[str]:
@@ -47,8 +55,26 @@ def config_differences(a: dict, b: dict, prefix: str = "") -> list[str]:
     return out
 
 
+def read_resume(out: Path, cfg: TrainConfig) -> dict[str, Any]:
+    """The checkpoint a resume of ``out`` starts from, checked against ``cfg`` and this
+    version before any world is built (a refused resume holds no Bullet client)."""
+    data = load_checkpoint(out / "checkpoint.pt", kind="resume")
+    if data["version"] != needsrl.__version__:
+        raise InputError(
+            f"{out}: checkpoint from needsrl {data['version']}, this is "
+            f"{needsrl.__version__}; start a new run"
+        )
+    diff = [d for d in config_differences(data["config"], to_dict(cfg)) if d not in RESUMABLE]
+    if diff:
+        raise InputError(
+            f"{out}: the checkpoint's config differs in {', '.join(diff)}; only "
+            f"{', '.join(RESUMABLE)} may change on resume"
+        )
+    return data
+
+
 class Trainer:
-    """A run in ``out_dir``: config.yaml, checkpoint.pt, metrics.jsonl, tb/."""
+    """A run in ``out_dir``: config.yaml, checkpoint.pt, best.pt, metrics.jsonl, tb/."""
 
     def __init__(
         self,
@@ -60,16 +86,33 @@ class Trainer:
         """``env`` replaces the tracking world by any env with VectorTrackingEnv's interface
         (the tests use a memory task); it must hold ``cfg.num_envs`` worlds."""
         self.cfg, self.out = cfg, Path(out_dir)
-        torch.set_num_threads(cfg.torch_threads)
-        torch.manual_seed(cfg.seed)
-        target_policy = cfg.target if cfg.target not in ("learn", "frozen") else None
-        self.env = env or VectorTrackingEnv(cfg.env, cfg.num_envs, target_policy=target_policy)
-        agents = self.env.possible_agents
-        spaces = {a: self.env.observation_space(a) for a in agents}
-        self.agents = NeedsAgents(spaces, cfg.agent, agents)
-        self.trained = [a for a in agents if not (a == TARGET and cfg.target == "frozen")]
+        # Everything that can refuse the run is read before the worlds are built.
+        saved = read_resume(self.out, cfg) if resume else None
+        frozen = None
         if cfg.target == "frozen":
             frozen = load_checkpoint(cfg.target_checkpoint)
+            if TARGET not in frozen["networks"]:
+                raise InputError(
+                    f"target_checkpoint: {cfg.target_checkpoint} holds no target network "
+                    "(its run played a scripted target); pick a run whose target learned"
+                )
+        torch.set_num_threads(cfg.torch_threads)
+        torch.manual_seed(cfg.seed)
+        scripted = cfg.target if cfg.target not in ("learn", "frozen") else None
+        self.env = env or VectorTrackingEnv(cfg.env, cfg.num_envs, target_policy=scripted)
+        try:
+            self._build(saved, frozen)
+        except BaseException:
+            self.env.close()
+            raise
+
+    def _build(self, saved: dict | None, frozen: dict | None) -> None:
+        cfg, n = self.cfg, self.cfg.num_envs
+        names = self.env.possible_agents
+        spaces = {a: self.env.observation_space(a) for a in names}
+        self.agents = NeedsAgents(spaces, cfg.agent_configs(), names)
+        self.trained = [a for a in names if not (a == TARGET and cfg.target == "frozen")]
+        if frozen is not None:
             load_network(
                 self.agents.networks[TARGET], frozen["networks"][TARGET], cfg.target_checkpoint
             )
@@ -82,7 +125,6 @@ class Trainer:
             for a in self.trained
         }
         # Sparring worlds: a scripted target plays there; the target's PPO never sees them.
-        n = cfg.num_envs
         if cfg.sparring_worlds and not hasattr(self.env, "world_state"):
             raise InputError(
                 "sparring_fraction: a scripted sparring target needs the tracking world's "
@@ -90,34 +132,38 @@ class Trainer:
             )
         self.sparring = np.arange(n - cfg.sparring_worlds, n)
         self.sparring_policies = [make_policy(cfg.sparring_policy) for _ in self.sparring]
-        self.learned = np.ones(n, bool)  # worlds where the network drives the target
+        self.learned = np.ones(n, bool)  # [N]: worlds where the network drives the target
         self.learned[self.sparring] = False
+        # The worlds each robot learns from: the target its own, the team all of them.
         own = np.flatnonzero(self.learned)
         self.columns = {
-            a: own if a == TARGET and len(self.sparring) else slice(None) for a in agents
+            a: own if a == TARGET and len(self.sparring) else slice(None) for a in names
         }
         self.generator = torch.Generator().manual_seed(cfg.seed)
         workers = min(cfg.torch_threads, len(self.trained)) if cfg.parallel_updates else 1
         self.pool = ThreadPoolExecutor(workers, "needsrl-ppo") if workers > 1 else None
+        self.select_env: VectorTrackingEnv | None = None
         self.update, self.env_steps, self.elapsed = 0, 0, 0.0
-        # The last best_window updates' sparring team returns, and their best mean so far.
-        self.recent_sparring: list[float] = []
         self.best_score = float("-inf")
         self._stop = False
         self.out.mkdir(parents=True, exist_ok=True)
-        if resume:
-            self._resume()
+        if saved is not None:
+            self._restore(saved)
         else:
             save_yaml(cfg, self.out / "config.yaml")
             self.obs, self.infos = self.env.reset(seed=cfg.seed)
-        self.logger = RunLogger(self.out)
+        self.logger = RunLogger(self.out, purge_step=self.env_steps + 1)
         self.logger.truncate(self.update)
         self.states = self.agents.initial_states(n)
-        self.starts = torch.ones(n)
-        dim = cfg.agent.feature_dim
+        self.starts = torch.ones(n)  # [N]: 1 where the observation starts an episode
+        width = {a: len(own) if a == TARGET else n for a in self.trained}
         self.buffers = {
             a: RobotRollout.allocate(
-                spaces[a], cfg.rollout_steps, len(own) if a == TARGET else n, cfg.seq_len, dim
+                spaces[a],
+                cfg.rollout_steps,
+                width[a],
+                cfg.seq_len,
+                cfg.agent_configs()[a].feature_dim,
             )
             for a in self.trained
         }
@@ -137,6 +183,7 @@ class Trainer:
         }
 
     def checkpoint(self) -> None:
+        """Write checkpoint.pt; called only between updates (see the module docstring)."""
         save_checkpoint(
             self.out / "checkpoint.pt",
             {
@@ -145,44 +192,11 @@ class Trainer:
                 "torch_rng": torch.get_rng_state(),
                 "generator": self.generator.get_state(),
                 "episode_starts": self.env.episode_starts(),
-                "best": {"recent": self.recent_sparring, "score": self.best_score},
+                "best": {"score": self.best_score},
             },
         )
 
-    def _keep_best(self, stats: dict[str, float]) -> None:
-        """Write best.pt when the windowed team return against the sparring target peaks.
-
-        The sparring worlds play the same scripted evader that evaluation uses, on training
-        seeds; with three quarters of its worlds against the co-learning target the team
-        can drift away from what beats the evader (BENCHMARKS.md), so the peak is kept.
-        """
-        size = self.cfg.best_window
-        if not size or "charts/team_return_sparring" not in stats:
-            return
-        recent = (self.recent_sparring + [stats["charts/team_return_sparring"]])[-size:]
-        self.recent_sparring = recent
-        score = float(np.mean(recent))
-        if len(recent) == size and score > self.best_score:
-            self.best_score = score
-            payload = self._networks_payload()
-            payload["counters"]["best_score"] = score
-            save_checkpoint(self.out / "best.pt", payload)
-
-    def _resume(self) -> None:
-        data = load_checkpoint(self.out / "checkpoint.pt")
-        if data.get("version") != needsrl.__version__:
-            raise InputError(
-                f"{self.out}: checkpoint from needsrl {data.get('version')}, this is "
-                f"{needsrl.__version__}; start a new run"
-            )
-        diff = [
-            d for d in config_differences(data["config"], to_dict(self.cfg)) if d not in RESUMABLE
-        ]
-        if diff:
-            raise InputError(
-                f"{self.out}: the checkpoint's config differs in {', '.join(diff)}; only "
-                f"{', '.join(RESUMABLE)} may change on resume"
-            )
+    def _restore(self, data: dict[str, Any]) -> None:
         self.agents.load_state_dict(data["networks"])
         for a, o in self.optimizers.items():
             o.load_state_dict(data["optimizers"][a])
@@ -191,118 +205,142 @@ class Trainer:
         counters = data["counters"]
         self.update, self.env_steps = counters["update"], counters["env_steps"]
         self.elapsed = counters["elapsed"]
-        best = data.get("best", {"recent": [], "score": float("-inf")})
-        self.recent_sparring, self.best_score = best["recent"], best["score"]
+        self.best_score = data["best"]["score"]
         save_yaml(self.cfg, self.out / "config.yaml")
         self.obs, self.infos = self.env.replay_episode_starts(data["episode_starts"])
 
+    def select(self) -> dict[str, float]:
+        """Score the team on held-out validation worlds; keep best.pt where the score peaks.
+
+        Validation plays ``select_episodes`` episodes (mean actions) against the scripted
+        ``select_target`` on seeds from ``SELECT_SEED``: neither the opponent nor the seeds
+        of the reported evaluation. The networks scored are the networks saved.
+        """
+        cfg = self.cfg
+        if self.select_env is None:
+            self.select_env = VectorTrackingEnv(
+                cfg.env,
+                min(cfg.select_episodes, 10),
+                target_policy=cfg.select_target,
+                autoreset=False,
+            )
+        log = play_episodes(
+            self.select_env, cfg.select_episodes, NetworkActor(self.agents), SELECT_SEED
+        )
+        result = log.summary()
+        score = result["team_return"]
+        if score > self.best_score:
+            self.best_score = score
+            payload = self._networks_payload()
+            payload["counters"]["best_score"] = score
+            save_checkpoint(self.out / "best.pt", payload)
+        return {
+            "charts/select_team_return": score,
+            "charts/select_success_rate": result["success_rate"],
+        }
+
     # --- rollout ------------------------------------------------------------------------
+    def _decide(self, obs: Obs) -> dict[str, Decision]:
+        with torch.inference_mode():
+            return self.agents.act(obs, self.states, self.starts)
+
+    def _env_actions(self, dec: dict[str, Decision], t: int) -> dict[str, np.ndarray]:
+        """Per agent ``[N, 2]``: the networks' actions, the target's sparring worlds' rows
+        replaced by their scripted policy (seeded by the run's seed, world and step)."""
+        actions = {a: d.action.numpy() for a, d in dec.items()}
+        if not len(self.sparring):
+            return actions
+        target = actions[TARGET].copy()
+        for b, policy in zip(self.sparring, self.sparring_policies, strict=True):
+            if self.starts[b]:
+                rng = np.random.default_rng([self.cfg.seed, int(b), self.env_steps + t])
+                reset_policy(policy, rng)
+            target[b] = policy(self.env.world_state(int(b)), TARGET)
+        actions[TARGET] = target
+        return actions
+
+    def _rewards(
+        self,
+        rewards: dict[str, np.ndarray],
+        dec: dict[str, Decision],
+        infos: dict,
+        done: np.ndarray,
+    ) -> dict[str, torch.Tensor]:
+        """Per agent ``[N]``: the step's rewards, plus gamma * V(final observation) where the
+        episode was truncated (it is not terminal). V is taken with the LSTM state *after*
+        the step, the state that read the observations leading to the final one."""
+        rew = {a: torch.as_tensor(r, dtype=torch.float32) for a, r in rewards.items()}
+        if not done.any():
+            return rew
+        final = {a: to_torch(infos["final_observation"][a]) for a in rew}
+        after = {a: d.state for a, d in dec.items()}
+        with torch.inference_mode():
+            values = self.agents.act(final, after, torch.zeros(len(done)))
+        mask = torch.as_tensor(done, dtype=torch.float32)
+        return {a: r + self.cfg.gamma * values[a].value * mask for a, r in rew.items()}
+
+    def _store(
+        self, t: int, obs: Obs, dec: dict[str, Decision], rew: dict[str, torch.Tensor]
+    ) -> None:
+        """Write step ``t`` into every trained robot's buffer, its own worlds' columns."""
+        cfg = self.cfg
+        for a in self.trained:
+            buf, d, cols = self.buffers[a], dec[a], self.columns[a]
+            if t % cfg.seq_len == 0:  # each training sequence starts from the rollout's state
+                h, c = self.states[a]
+                buf.init_states[0][t // cfg.seq_len] = h[cols]
+                buf.init_states[1][t // cfg.seq_len] = c[cols]
+            for k, v in obs[a].items():
+                buf.obs[k][t] = v[cols]
+            buf.actions[t] = d.action[cols]
+            buf.log_probs[t] = d.log_prob[cols]
+            buf.values[t] = d.value[cols]
+            buf.rewards[t] = rew[a][cols]
+            buf.starts[t] = self.starts[cols]
+            buf.mate_predictions[t] = d.mate_prediction[cols]
+            label = self.infos[a]["train_label_other_shares"][cols]
+            buf.labels[t] = torch.from_numpy(label).float()
+
     def collect(self) -> dict[str, float]:
-        """Fill every trained robot's buffer; returns episode statistics and timings."""
-        cfg, n = self.cfg, self.cfg.num_envs
-        returns = {a: np.zeros(n) for a in self.agents.agents}
-        done_returns: dict[str, list[float]] = {a: [] for a in self.agents.agents}
-        success, tracked, sparring_success, sparring_team = [], [], [], []
-        learned = self.learned
+        """Fill every trained robot's buffer ``[T, N_robot, ...]``; returns episode
+        statistics and timings."""
+        names = self.agents.agents
+        stats = EpisodeStats(names, self.cfg.num_envs, self.learned)
         t_env = t_inf = t_spar = 0.0
-        for t in range(cfg.rollout_steps):
+        for t in range(self.cfg.rollout_steps):
             t0 = time.perf_counter()
-            obs = {a: to_torch(self.obs[a]) for a in self.agents.agents}
-            if t % cfg.seq_len == 0:
-                for a in self.trained:
-                    h, c = self.states[a]
-                    cols = self.columns[a]
-                    self.buffers[a].init_states[0][t // cfg.seq_len] = h[cols]
-                    self.buffers[a].init_states[1][t // cfg.seq_len] = c[cols]
-            with torch.inference_mode():
-                dec = self.agents.act(obs, self.states, self.starts)
-            actions = {a: d.action.numpy() for a, d in dec.items()}
-            t_s = time.perf_counter()
-            if len(self.sparring):
-                actions[TARGET] = self._sparring_actions(actions[TARGET], t)
+            obs = {a: to_torch(self.obs[a]) for a in names}
+            dec = self._decide(obs)
             t1 = time.perf_counter()
-            next_obs, rewards, _, truncations, infos = self.env.step(actions)
+            actions = self._env_actions(dec, t)
             t2 = time.perf_counter()
-            done = truncations[self.agents.agents[0]]
-            rew = {a: torch.as_tensor(rewards[a], dtype=torch.float32) for a in self.agents.agents}
-            for a in self.agents.agents:
-                returns[a] += rewards[a]
-            if done.any():
-                # Truncation: bootstrap from the value of the final observation (not terminal).
-                final = {a: to_torch(infos["final_observation"][a]) for a in self.agents.agents}
-                new_states = {a: d.state for a, d in dec.items()}
-                with torch.inference_mode():
-                    fin = self.agents.act(final, new_states, torch.zeros(n))
-                mask = torch.as_tensor(done, dtype=torch.float32)
-                if len(self.sparring):
-                    team_total = sum(returns[a] for a in TEAM)
-                    sparring_team += team_total[done & ~learned].tolist()
-                for a in self.agents.agents:
-                    rew[a] = rew[a] + cfg.gamma * fin[a].value * mask
-                    counted = done & learned if a == TARGET else done
-                    done_returns[a] += returns[a][counted].tolist()
-                    returns[a][done] = 0.0
-                final_info = infos["final_info"][self.agents.agents[0]]
-                success += final_info["success"][done & learned].tolist()
-                sparring_success += final_info["success"][done & ~learned].tolist()
-                tracked += final_info["tracked_fraction"][done & learned].tolist()
-            for a in self.trained:
-                buf, d, cols = self.buffers[a], dec[a], self.columns[a]
-                for k, v in obs[a].items():
-                    buf.obs[k][t] = v[cols]
-                buf.actions[t], buf.log_probs[t] = d.action[cols], d.log_prob[cols]
-                buf.values[t], buf.rewards[t], buf.starts[t] = (
-                    d.value[cols],
-                    rew[a][cols],
-                    self.starts[cols],
-                )
-                buf.mate_predictions[t] = d.mate_prediction[cols]
-                label = self.infos[a]["train_label_other_shares"][cols]
-                buf.labels[t] = torch.from_numpy(label).float()
+            next_obs, rewards, _, truncations, infos = self.env.step(actions)
+            t3 = time.perf_counter()
+            done = truncations[names[0]]  # [N] bool; every episode has max_steps steps
+            rew = self._rewards(rewards, dec, infos, done)
+            self._store(t, obs, dec, rew)
+            stats.add(rewards, infos, done)
             self.obs, self.infos = next_obs, infos
             self.states = {a: d.state for a, d in dec.items()}
             self.starts = torch.as_tensor(done, dtype=torch.float32)
-            t_inf += t_s - t0
-            t_spar += t1 - t_s
-            t_env += t2 - t1
-        stats: dict[str, float] = {
+            t_inf += t1 - t0 + time.perf_counter() - t3  # the bootstrap is inference too
+            t_spar += t2 - t1
+            t_env += t3 - t2
+        return {
             "perf/env_seconds": t_env,
             "perf/inference_seconds": t_inf,
             "perf/sparring_seconds": t_spar,
+            **stats.summary(),
         }
-        if success:
-            stats["charts/success_rate"] = float(np.mean(success))
-            stats["charts/tracked_fraction"] = float(np.mean(tracked))
-            stats["charts/episodes"] = len(success)
-            for a, r in done_returns.items():
-                stats[f"charts/return_{a}"] = float(np.mean(r))
-            team = [a for a in TEAM if a in done_returns]
-            stats["charts/team_return"] = float(sum(np.mean(done_returns[a]) for a in team))
-        if sparring_success:
-            stats["charts/success_rate_sparring"] = float(np.mean(sparring_success))
-            stats["charts/team_return_sparring"] = float(np.mean(sparring_team))
-        return stats
-
-    def _sparring_actions(self, target_actions: np.ndarray, t: int) -> np.ndarray:
-        """The target's actions with the sparring worlds' rows from their scripted policy."""
-        out = target_actions.copy()
-        for b, policy in zip(self.sparring, self.sparring_policies, strict=True):
-            if self.starts[b]:  # a new episode: seeded by the run's seed, world and step
-                rng = np.random.default_rng([self.cfg.seed, int(b), self.env_steps + t])
-                reset_policy(policy, rng)
-            out[b] = policy(self.env.world_state(int(b)), TARGET)
-        return out
 
     def learn(self) -> dict[str, float]:
         """GAE and one PPO update per trained robot."""
         cfg = self.cfg
         obs = {a: to_torch(self.obs[a]) for a in self.agents.agents}
-        with torch.inference_mode():
-            last = self.agents.act(obs, self.states, self.starts)
+        last = self._decide(obs)
         orders = {}
         for a in self.trained:
-            buf = self.buffers[a]
-            cols = self.columns[a]
+            buf, cols = self.buffers[a], self.columns[a]
             buf.advantages, buf.returns = gae(
                 buf.rewards,
                 buf.values,
@@ -334,15 +372,39 @@ class Trainer:
         return metrics
 
     # --- the loop -----------------------------------------------------------------------
+    def train_update(self) -> dict[str, float]:
+        """One update: collect, learn, count, and (every ``select_every``) select."""
+        cfg = self.cfg
+        t0 = time.perf_counter()
+        stats = self.collect()
+        t1 = time.perf_counter()
+        stats.update(self.learn())
+        t2 = time.perf_counter()
+        self.update += 1
+        self.env_steps += cfg.env_steps_per_update
+        self.elapsed += t2 - t0
+        stats["perf/update_seconds"] = t2 - t1
+        stats["charts/SPS"] = cfg.env_steps_per_update / (t2 - t0)
+        stats["charts/agent_SPS"] = stats["charts/SPS"] * len(self.agents.agents)
+        stats["perf/rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        stats["charts/update"] = self.update
+        if cfg.select_every and self.update % cfg.select_every == 0 and TEAM[0] in self.trained:
+            t3 = time.perf_counter()
+            stats.update(self.select())
+            stats["perf/select_seconds"] = time.perf_counter() - t3
+        return stats
+
     def run(self, progress: bool = True) -> list[dict[str, float]]:
-        """Train until total_env_steps (or max_minutes); Ctrl-C stops at the next update."""
+        """Train until total_env_steps (or max_minutes). A first Ctrl-C stops after the
+        current update and saves; a second stops at once, keeping the last checkpoint."""
         cfg = self.cfg
         history: list[dict[str, float]] = []
         previous = signal.getsignal(signal.SIGINT)
 
         def stop(*_: Any) -> None:
+            if self._stop:
+                raise KeyboardInterrupt
             self._stop = True
-            signal.signal(signal.SIGINT, previous)  # a second Ctrl-C interrupts at once
 
         signal.signal(signal.SIGINT, stop)
         bar = tqdm(
@@ -352,22 +414,8 @@ class Trainer:
             while self.env_steps < cfg.total_env_steps and not self._stop:
                 if cfg.max_minutes is not None and self.elapsed >= 60 * cfg.max_minutes:
                     break
-                t0 = time.perf_counter()
-                stats = self.collect()
-                t1 = time.perf_counter()
-                stats.update(self.learn())
-                t2 = time.perf_counter()
-                self.update += 1
-                self.env_steps += cfg.env_steps_per_update
-                self.elapsed += t2 - t0
-                robots = len(self.agents.agents)
-                stats["perf/update_seconds"] = t2 - t1
-                stats["charts/SPS"] = cfg.env_steps_per_update / (t2 - t0)
-                stats["charts/agent_SPS"] = stats["charts/SPS"] * robots
-                stats["perf/rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-                stats["charts/update"] = self.update
+                stats = self.train_update()
                 history.append(stats)
-                self._keep_best(stats)
                 self.logger.log(self.env_steps, stats)
                 if self.update % cfg.checkpoint_every == 0:
                     self.checkpoint()
@@ -376,15 +424,18 @@ class Trainer:
                     SPS=f"{stats['charts/SPS']:.0f}",
                     success=f"{stats.get('charts/success_rate', float('nan')):.2f}",
                 )
+            # Reached only between updates: the state saved here is one that existed.
+            if self.update % cfg.checkpoint_every != 0:
+                self.checkpoint()
         finally:
             signal.signal(signal.SIGINT, previous)
             bar.close()
-            if self.update % cfg.checkpoint_every != 0 or self._stop:
-                self.checkpoint()
             self.logger.close()
         return history
 
     def close(self) -> None:
         self.env.close()
+        if self.select_env is not None:
+            self.select_env.close()
         if self.pool is not None:
             self.pool.shutdown()

@@ -12,6 +12,8 @@ from needsrl.configs import InputError, check, check_finite, check_range
 UAV, UGV, TARGET = "uav_0", "ugv_0", "target_0"
 ROBOTS = (UAV, UGV, TARGET)
 TEAM = (UAV, UGV)
+TARGET_NEEDS = ("paper", "sensed")
+"""How the target's relatedness need is computed (``EnvConfig.target_needs``)."""
 
 
 @dataclass(frozen=True)
@@ -125,6 +127,8 @@ class EnvConfig:
     The UAV flies above the ground robots, so either range may start at 0."""
     share_floor: float = 0.05
     """Floor added to every weighted deficit before normalising need shares."""
+    target_needs: str = "paper"
+    """The target's relatedness need N_R_T (Eq. 4): paper (from the team's true distances and views, so it tells the target where the unseen UAV is) or sensed (each pursuer's term from what the target's own camera sees, -1 for one it does not see)."""
     target_policy: str | None = None
     """Name of a scripted policy that drives the target inside the env; None: it is an agent."""
     render_pixels_per_metre: float = 10.0
@@ -202,6 +206,12 @@ class EnvConfig:
             self.destination_min_distance,
         )
         self._check_obstacles()
+        check(
+            self.target_needs in TARGET_NEEDS,
+            "target_needs",
+            f"one of {TARGET_NEEDS}",
+            self.target_needs,
+        )
         if self.target_policy is not None:
             from needsrl.policies import POLICIES  # local: policies import this module
 

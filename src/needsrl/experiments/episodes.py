@@ -1,0 +1,151 @@
+"""The one episode loop of evaluation, rendering and checkpoint selection.
+
+Batch ``k`` of a run of episodes resets the vector env with seed ``seed + k * num_envs``, so
+world ``i`` of it plays episode ``k * num_envs + i`` with env seed ``seed + that index``
+whatever the batch size: rendering episode 0 with one world replays evaluation episode 0.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+import torch
+
+from needsrl.agents.networks import LSTMState
+from needsrl.agents.runtime import NeedsAgents, to_torch
+from needsrl.configs import InputError
+from needsrl.env.vector import VectorTrackingEnv
+from needsrl.policies import make_policy, reset_policy
+from needsrl.world.config import TEAM
+
+
+class Actor(Protocol):
+    """Chooses every agent's actions ``[N, 2]`` in ``N`` worlds."""
+
+    def reset(self, env: VectorTrackingEnv, seed: int) -> None: ...
+
+    def __call__(self, obs: dict[str, dict[str, np.ndarray]]) -> dict[str, np.ndarray]: ...
+
+
+class NetworkActor:
+    """The trained networks of the env's agents; mean actions unless ``sampled``.
+
+    Sampled actions come from torch's global generator, seeded with each batch's seed, so a
+    sampled evaluation is reproducible; mean actions draw no random numbers at all.
+    """
+
+    def __init__(self, agents: NeedsAgents, sampled: bool = False) -> None:
+        self.agents, self.sampled = agents, sampled
+        self.states: dict[str, LSTMState] = {}
+        self.starts = torch.ones(0)
+        self.names: list[str] = []
+
+    def reset(self, env: VectorTrackingEnv, seed: int) -> None:
+        self.names = list(env.possible_agents)
+        self.states = self.agents.initial_states(env.num_envs)
+        self.starts = torch.ones(env.num_envs)
+        if self.sampled:
+            torch.manual_seed(seed)
+
+    def __call__(self, obs: dict[str, dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
+        t_obs = {a: to_torch(obs[a]) for a in self.names}
+        with torch.inference_mode():
+            dec = self.agents.act(
+                t_obs, self.states, self.starts, deterministic=not self.sampled, agents=self.names
+            )
+        self.states = {a: d.state for a, d in dec.items()}
+        self.starts = torch.zeros_like(self.starts)
+        return {a: d.action.numpy() for a, d in dec.items()}
+
+
+class ScriptedTeam:
+    """UAV and UGV driven by a scripted policy name, ``random`` (uniform) or ``static``."""
+
+    def __init__(self, team: str) -> None:
+        self.team = team
+        self.env: VectorTrackingEnv | None = None
+        self.policies: dict[tuple[int, str], Any] = {}
+        self.rng = np.random.default_rng(0)
+
+    def reset(self, env: VectorTrackingEnv, seed: int) -> None:
+        self.env, self.rng = env, np.random.default_rng(seed)
+        if self.team in ("random", "static"):
+            return
+        self.policies = {(b, a): make_policy(self.team) for b in range(env.num_envs) for a in TEAM}
+        for (b, _), policy in self.policies.items():
+            reset_policy(policy, np.random.default_rng(seed + b))
+
+    def __call__(self, obs: dict[str, dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
+        assert self.env is not None, "reset() first"
+        n = self.env.num_envs
+        if self.team == "random":
+            return {a: self.rng.uniform(-1, 1, (n, 2)) for a in TEAM}
+        if self.team == "static":
+            return {a: np.zeros((n, 2)) for a in TEAM}
+        states = [self.env.world_state(b) for b in range(n)]
+        return {a: np.stack([self.policies[b, a](states[b], a) for b in range(n)]) for a in TEAM}
+
+
+@dataclass
+class EpisodeLog:
+    """Per-episode outcomes, in episode order."""
+
+    success: list[bool] = field(default_factory=list)
+    tracked_fraction: list[float] = field(default_factory=list)
+    returns: dict[str, list[float]] = field(default_factory=dict)
+    """Per agent of the env, one return per episode."""
+
+    def summary(self) -> dict[str, Any]:
+        """Means over the episodes: success, tracked fraction, team and per-agent returns."""
+        team = [a for a in TEAM if a in self.returns]
+        team_returns = np.sum([self.returns[a] for a in team], axis=0)
+        return {
+            "episodes": len(self.success),
+            "success_rate": float(np.mean(self.success)),
+            "tracked_fraction": float(np.mean(self.tracked_fraction)),
+            "team_return": float(np.mean(team_returns)),
+            "returns": {a: float(np.mean(r)) for a, r in self.returns.items()},
+        }
+
+
+StepHook = Callable[[VectorTrackingEnv, dict, dict], None]
+"""``hook(env, rewards, infos)`` after every step, before the env's autoreset is visible."""
+
+
+def play_episodes(
+    env: VectorTrackingEnv,
+    episodes: int,
+    actor: Actor,
+    seed: int,
+    on_step: StepHook | None = None,
+) -> EpisodeLog:
+    """Play ``episodes`` episodes in batches of ``env.num_envs`` worlds (see module doc)."""
+    if not isinstance(episodes, int) or isinstance(episodes, bool) or episodes < 1:
+        raise InputError(f"episodes: got {episodes!r}; allowed: an integer >= 1")
+    n, agents = env.num_envs, env.possible_agents
+    log = EpisodeLog(returns={a: [] for a in agents})
+    played = 0
+    while played < episodes:
+        batch_seed = seed + played
+        obs, _ = env.reset(seed=batch_seed)
+        actor.reset(env, batch_seed)
+        total = {a: np.zeros(n) for a in agents}
+        while True:
+            obs, rewards, _, truncations, infos = env.step(actor(obs))
+            if on_step is not None:
+                on_step(env, rewards, infos)
+            for a in agents:
+                total[a] += rewards[a]
+            if truncations[agents[0]].all():
+                break
+        take = min(n, episodes - played)
+        final = infos["final_info"][agents[0]]
+        log.success += final["success"][:take].tolist()
+        log.tracked_fraction += final["tracked_fraction"][:take].tolist()
+        for a in agents:
+            log.returns[a] += total[a][:take].tolist()
+        played += take
+    return log

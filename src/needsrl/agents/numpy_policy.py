@@ -10,6 +10,8 @@ predictions. The tests check both against the torch network to float32 precision
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from needsrl.agents.config import needs_sources
@@ -49,7 +51,7 @@ class _Conv:
 
     def __call__(self, flat_in: np.ndarray) -> np.ndarray:
         """Flat input (plus the trailing zero) -> ``[pixels, out_c]`` after ReLU."""
-        out = flat_in[self.index] @ self.weight
+        out = np.take(flat_in, self.index) @ self.weight
         out += self.bias
         return np.maximum(out, 0.0, out=out)
 
@@ -84,6 +86,14 @@ class _CNN:
 
 def _linear(layer) -> tuple[np.ndarray, np.ndarray]:
     return _np(layer.weight).T.copy(), _np(layer.bias)
+
+
+def _softmax3(x: list[float]) -> np.ndarray:
+    """Softmax of three Python floats, in Python (cheaper than NumPy at this size)."""
+    m = max(x)
+    e = [math.exp(v - m) for v in x]
+    total = e[0] + e[1] + e[2]
+    return np.array([e[0] / total, e[1] / total, e[2] / total], np.float32)
 
 
 def _softmax(x: np.ndarray) -> np.ndarray:
@@ -135,10 +145,13 @@ class NumpyPolicy:
         self.mlp[0] = (self.mlp[0][0][np.concatenate(rows)].copy(), self.mlp[0][1])
         self.needs_zeros = np.zeros(n_needs, np.float32)
         lstm = net.lstm
-        self.w_lstm = np.concatenate([_np(lstm.weight_ih).T, _np(lstm.weight_hh).T]).copy()
-        self.b_lstm = _np(lstm.bias_ih) + _np(lstm.bias_hh)
         d = self.dim = cfg.feature_dim
-        self.gate_scale = np.repeat(np.array([0.5, 0.5, 1.0, 0.5], np.float32), d)  # i, f, g, o
+        # One tanh for all four gates, sigmoid(z) = (1 + tanh(z / 2)) / 2: the halving of the
+        # sigmoid gates (i, f, o; not g) is folded into their weights.
+        scale = np.repeat(np.array([0.5, 0.5, 1.0, 0.5], np.float32), d)
+        w = np.concatenate([_np(lstm.weight_ih).T, _np(lstm.weight_hh).T])
+        self.w_lstm = (w * scale).astype(np.float32)
+        self.b_lstm = ((_np(lstm.bias_ih) + _np(lstm.bias_hh)) * scale).astype(np.float32)
         # Everything after the LSTM reads the layer-normalised features through one matrix:
         # the feature rows of the three predictors' first layers, the actor's and the
         # critic's, with the LayerNorm's scale and shift folded in
@@ -158,7 +171,7 @@ class NumpyPolicy:
         self.split = np.cumsum([hidden, hidden, hidden, width])
         # Rows of each predictor's first layer that read the previous predictors' outputs.
         self.chain = [w[d:] for (w, _), _ in heads]
-        self.head_out = [second for _, second in heads]
+        self.head_out = [(w[:, 0].copy(), float(b[0])) for _, (w, b) in heads]
         self.align = None
         if net.alignment is not None:
             self.align = [_linear(net.alignment.net[0]), _linear(net.alignment.net[2])]
@@ -191,23 +204,22 @@ class NumpyPolicy:
         for w, b in self.mlp:
             x = np.maximum(x @ w + b, 0.0)
         h, c = state
-        gates = np.concatenate([x, h]) @ self.w_lstm + self.b_lstm
-        # One tanh for all four gates: sigmoid(z) = (1 + tanh(z / 2)) / 2.
-        t, d = np.tanh(gates * self.gate_scale), self.dim  # slices: np.split is slow here
-        i, f, g, o = t[:d], t[d : 2 * d], t[2 * d : 3 * d], t[3 * d :]
-        c = (0.5 + 0.5 * f) * c + (0.5 + 0.5 * i) * g
-        h = (0.5 + 0.5 * o) * np.tanh(c)
-        centred = h - np.add.reduce(h) / d
-        inv_std = 1.0 / np.sqrt(centred @ centred / d + self.norm_eps)
+        t = np.tanh(np.concatenate([x, h]) @ self.w_lstm + self.b_lstm)
+        s, d = t * 0.5 + 0.5, self.dim  # the sigmoid gates; slices: np.split is slow here
+        c = s[d : 2 * d] * c + s[:d] * t[2 * d : 3 * d]
+        h = s[3 * d :] * np.tanh(c)
+        # Scalars as Python floats: NumPy's scalar arithmetic costs a microsecond a call.
+        centred = h - float(np.add.reduce(h)) / d
+        inv_std = 1.0 / math.sqrt(float(centred @ centred) / d + self.norm_eps)
         features = (centred @ self.feat_w) * inv_std + self.feat_b
         a, b = self.split[0], self.split[1]
-        outs = np.empty(3, np.float32)
+        outs: list[float] = []
         for k, z in enumerate((features[:a], features[a:b], features[b : self.split[2]])):
-            if k:
-                z = z + outs[:k] @ self.chain[k]
+            for j, out in enumerate(outs):  # the previous predictors' outputs
+                z = z + out * self.chain[k][j]
             w2, b2 = self.head_out[k]
-            outs[k] = (np.maximum(z, 0.0) @ w2 + b2)[0]
-        return features, (h, c), _softmax(outs)
+            outs.append(float(np.maximum(z, 0.0) @ w2) + b2)
+        return features, (h, c), _softmax3(outs)
 
     def decide(
         self,

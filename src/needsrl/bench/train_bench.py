@@ -137,16 +137,23 @@ def run_train_bench(updates: int = 8) -> str:
 
 
 def run_learn_bench(
-    minutes: float = 30.0, out: str | Path = "runs/bench-learn", episodes: int = 100
+    minutes: float = 30.0,
+    out: str | Path = "runs/bench-learn",
+    episodes: int = 100,
+    env_steps: int | None = None,
 ) -> str:
-    """Train the default config for at most ``minutes``, then evaluate against ``evasive``."""
+    """Train the default config for at most ``minutes`` (or exactly ``env_steps``, a budget
+    that does not depend on the machine's speed), then evaluate against ``evasive``."""
     from needsrl.experiments.evaluate import CHECKPOINTS, evaluate_run, evaluate_scripted
     from needsrl.training.logger import read_metrics
 
     out = Path(out)
     if out.exists():
         shutil.rmtree(out)
-    cfg = apply_overrides(TrainConfig(), {"max_minutes": minutes, "total_env_steps": 10**9})
+    budget = {"max_minutes": minutes, "total_env_steps": 10**9}
+    if env_steps is not None:
+        budget = {"max_minutes": None, "total_env_steps": env_steps}
+    cfg = apply_overrides(TrainConfig(), budget)
     t0 = time.perf_counter()
     trainer = Trainer(cfg, out)
     trainer.run(progress=False)
@@ -181,7 +188,9 @@ def run_learn_bench(
             f"{cfg.num_envs} worlds sparring against {cfg.sparring_policy}), {trainer.update} updates, "
             f"{trainer.env_steps:,} env-steps in {wall / 60:.1f} min wall time.",
             f"Evaluation: {episodes} episodes of {cfg.env.max_steps} steps against the scripted "
-            "evasive target, evaluation seeds (distinct from training).",
+            "evasive target, evaluation seeds (distinct from training). best.pt: selected every "
+            f"{cfg.select_every} updates on {cfg.select_episodes} validation episodes against "
+            f"{cfg.select_target} (validation seeds).",
             "",
             "| team | success rate | tracked fraction | team return |",
             "|---|---:|---:|---:|",

@@ -63,7 +63,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     elif args.what == "learn":
         from needsrl.bench.train_bench import run_learn_bench
 
-        print(run_learn_bench(minutes=args.minutes, out=args.out))
+        print(run_learn_bench(minutes=args.minutes, out=args.out, env_steps=args.env_steps))
     else:
         from needsrl.bench.env_bench import machine
         from needsrl.sensing.check import map_agreement
@@ -226,6 +226,9 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("what", choices=["env", "maps", "train", "learn"])
     b.add_argument("--updates", type=_positive, default=8, help="timed PPO updates (train)")
     b.add_argument("--minutes", type=float, default=30.0, help="training budget (learn)")
+    b.add_argument(
+        "--env-steps", type=_positive, default=None, help="env-step budget instead (learn)"
+    )
     b.add_argument("--out", type=Path, default=Path("runs/bench-learn"), help="run folder (learn)")
     b.add_argument("--seconds", type=float, default=8.0, help="seconds per measurement")
     b.add_argument("--num-envs", type=int, default=16, help="worlds in the vector env")

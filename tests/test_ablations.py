@@ -28,11 +28,12 @@ def batch():
     return spaces, obs
 
 
-def test_a_team_ablation_leaves_the_target_identical(tmp_path):
+@pytest.mark.parametrize(
+    "change", [{"team_agent.needs_mode": "none"}, {"team_agent.feature_dim": 32}]
+)
+def test_a_team_ablation_leaves_the_target_identical(tmp_path, change):
     base = Trainer(small(), tmp_path / "all")
-    ablated = Trainer(
-        apply_overrides(small(), {"team_agent.needs_mode": "none"}), tmp_path / "none"
-    )
+    ablated = Trainer(apply_overrides(small(), change), tmp_path / "none")
     assert ablated.cfg.target_agent == base.cfg.target_agent == AgentConfig()
     a, b = base.agents.networks["target_0"], ablated.agents.networks["target_0"]
     assert a.config == b.config
@@ -48,11 +49,12 @@ def test_a_team_ablation_leaves_the_target_identical(tmp_path):
         fa = a.encode(obs, a.initial_state(2), torch.ones(2))
         fb = b.encode(obs, b.initial_state(2), torch.ones(2))
         assert torch.equal(fa[0], fb[0]) and torch.equal(fa[2], fb[2])
-        # ... while the team's network reads no needs in the ablation.
+        # ... while the team's network reads no needs in the needs ablation.
         team = {k: torch.from_numpy(v) for k, v in base.obs["uav_0"].items()}
         changed = dict(team, own_needs=team["own_needs"] + 1.0)
         net = ablated.agents.networks["uav_0"]
-        assert torch.equal(net.embed(team), net.embed(changed))
+        if change.get("team_agent.needs_mode") == "none":
+            assert torch.equal(net.embed(team), net.embed(changed))
     base.close()
     ablated.close()
 
@@ -89,18 +91,24 @@ def test_ablations_without_own_needs_read_none(batch, mode):
 
 
 def test_the_target_can_get_needs_from_what_it_senses():
+    from needsrl.needs import erg
+
     paper, sensed = make_env(), make_env(target_needs="sensed")
-    po, _ = paper.reset(seed=0)
-    so, sinfo = sensed.reset(seed=0)
-    uav_g = sinfo["uav_0"]["needs"][2]
-    assert uav_g > -1, "the UAV sees the target at the start"
-    # Paper: N_R_T = -(N_G_A + N_G_G) reveals the unseen UAV; sensed: the UAV's term is -1.
-    assert po["target_0"]["own_needs"][1] == pytest.approx(-(uav_g + sinfo["ugv_0"]["needs"][2]))
-    target_sees_ugv = so["target_0"]["vector"][6]
-    ugv_term = -1.0 if not target_sees_ugv else None
-    if ugv_term is not None:
-        assert so["target_0"]["own_needs"][1] == pytest.approx(2.0)
-    assert so["target_0"]["own_needs"][1] != po["target_0"]["own_needs"][1]
+    po, pinfo = paper.reset(seed=0)
+    so, _ = sensed.reset(seed=0)
+    growth = np.array([pinfo["uav_0"]["needs"][2], pinfo["ugv_0"]["needs"][2]])
+    assert growth[0] > -1, "the UAV sees the target at the start"
+    # Paper: N_R_T = -(N_G_A + N_G_G) reveals the UAV, which the target's camera never sees.
+    assert po["target_0"]["own_needs"][1] == pytest.approx(-growth.sum())
+    # Sensed: the UAV's term is -1 (unseen); the UGV's is Eq. 3 if the target sees it.
+    sees_ugv = bool(so["target_0"]["vector"][6])
+    cfg = sensed.core.config
+    d = np.hypot(
+        *(sensed.world_state().positions["ugv_0"] - sensed.world_state().positions["target_0"])
+    )
+    ugv_term = erg.team_growth_need(d, sees_ugv, cfg.ugv.obs_range, cfg.ugv.best_distance)
+    assert so["target_0"]["own_needs"][1] == pytest.approx(-(-1.0 + float(ugv_term)))
+    assert so["target_0"]["own_needs"][1] != pytest.approx(po["target_0"]["own_needs"][1])
     paper.close()
     sensed.close()
     with pytest.raises(ValueError, match="target_needs"):
@@ -154,7 +162,7 @@ def test_evaluation_refuses_a_checkpoint_of_another_config(run, tmp_path):
     cfg = yaml.safe_load((copy / "config.yaml").read_text())
     cfg["env"]["max_steps"] = 40
     (copy / "config.yaml").write_text(yaml.safe_dump(cfg))
-    with pytest.raises(ValueError, match="differs from .*config.yaml in env.max_steps"):
+    with pytest.raises(ValueError, match="differs in env.max_steps from .*config.yaml"):
         evaluate_run(copy, episodes=2, target="evasive")
     cfg["agent"] = cfg.pop("team_agent")  # a needsrl 0.1 run folder
     (copy / "config.yaml").write_text(yaml.safe_dump(cfg))
@@ -181,6 +189,8 @@ def test_render_plays_evaluation_episode_zero(run, tmp_path):
     )
     (tmp_path / "file").write_text("x")
     assert main(["render", "--run", str(run), "--out", str(tmp_path / "file")]) == 2
+    assert main(["render", "--out", str(tmp_path / "file")]) == 2  # scripted episodes
+    assert main(["train", "--out", str(tmp_path / "file"), "--quiet"]) == 2
 
 
 def test_a_negative_seed_is_refused_by_name(tmp_path):

@@ -29,8 +29,11 @@ def small(**overrides) -> TrainConfig:
     return TrainConfig(**base, total_env_steps=base["num_envs"] * base["rollout_steps"] * 2)
 
 
-def test_first_minibatch_ratio_is_one(tmp_path):
-    trainer = Trainer(small(), tmp_path)
+@pytest.mark.parametrize("sparring", [0.0, 0.25])
+def test_first_minibatch_ratio_is_one(tmp_path, sparring):
+    # With a sparring world the target's rollout holds its own three worlds only.
+    trainer = Trainer(small(num_envs=4, sparring_fraction=sparring), tmp_path)
+    assert len(trainer.sparring) == (1 if sparring else 0)
     trainer.collect()  # two episodes per world: sequences cross an episode boundary
     for a in trainer.trained:
         buf = trainer.buffers[a]

@@ -141,13 +141,26 @@ def test_the_target_learns_from_its_own_worlds_only(tmp_path, monkeypatch):
 
     seen["obs"].append(t.obs["target_0"]["vector"].copy())
     monkeypatch.setattr(t.env, "step", recording_step)
+    bootstrapped = []
+    real_rewards = t._rewards
+
+    def spy(rewards, dec, infos, done):
+        out = real_rewards(rewards, dec, infos, done)
+        bootstrapped.append(out["target_0"].clone())
+        return out
+
+    monkeypatch.setattr(t, "_rewards", spy)
     t.collect()
     buf = t.buffers["target_0"]
     assert buf.rewards.shape == (cfg.rollout_steps, 3)
     done = torch.zeros(cfg.rollout_steps, dtype=torch.bool)
     done[cfg.env.max_steps - 1 :: cfg.env.max_steps] = True
     env_rewards = torch.tensor(np.stack(seen["rewards"])[:, own], dtype=torch.float32)
-    assert torch.allclose(buf.rewards[~done], env_rewards[~done])  # bootstraps aside
+    assert torch.allclose(buf.rewards[~done], env_rewards[~done])
+    # At the truncations: its own worlds' rewards with gamma * V(final observation).
+    boot = torch.stack(bootstrapped)[:, own]
+    assert torch.allclose(buf.rewards[done], boot[done])
+    assert not torch.allclose(buf.rewards[done], env_rewards[done])
     env_actions = torch.tensor(np.stack([s["target_0"] for s in seen["actions"]])[:, own])
     assert torch.allclose(buf.actions, env_actions.float())  # the network's, not the script's
     assert torch.equal(buf.obs["vector"][0], torch.from_numpy(seen["obs"][0][own]))
@@ -243,3 +256,42 @@ def test_refused_resumes_and_evaluations_leave_no_memory_behind(tmp_path):
             evaluate_run(tmp_path, episodes=25)
     gc.collect()
     assert _rss_mb() - start < 100, _rss_mb() - start
+
+
+def test_a_resume_with_a_larger_budget_keeps_its_checkpoints_usable(tmp_path):
+    from needsrl.experiments.evaluate import evaluate_run
+
+    cfg = small(num_envs=4, sparring_fraction=0.5, select_every=1, select_episodes=2)
+    _run(cfg, tmp_path)
+    more = apply_overrides(cfg, {"total_env_steps": cfg.total_env_steps + cfg.env_steps_per_update})
+    _run(more, tmp_path, resume=True)  # config.yaml now holds the larger budget
+    for checkpoint in ("last", "best"):
+        assert evaluate_run(tmp_path, episodes=2, target="evasive", checkpoint=checkpoint)
+
+
+def test_a_frozen_target_must_match_this_runs_env_and_target_agent(tmp_path):
+    _run(small(), tmp_path / "source")
+    other = apply_overrides(
+        small(target="frozen", target_checkpoint=str(tmp_path / "source")),
+        {"target_agent.detach_needs": False},
+    )
+    with pytest.raises(ValueError, match="target_agent.detach_needs"):
+        Trainer(other, tmp_path / "frozen")
+
+
+def test_a_config_from_a_larger_machine_still_loads():
+    from needsrl.training.config import TrainConfig
+
+    assert TrainConfig(torch_threads=32).torch_threads == 32  # clamped to the cores at run
+
+
+def test_a_worker_survives_a_refused_command():
+    from needsrl.env.vector import VectorTrackingEnv
+
+    env = VectorTrackingEnv(small().env, 2, workers=1, autoreset=False)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="seed"):
+        env.reset(seed=-5)
+    obs, _ = env.reset(seed=1)  # the worker is still there
+    assert obs["uav_0"]["vector"].shape[0] == 2
+    env.close()

@@ -157,8 +157,9 @@ def from_dict(cls: type[C], data: dict[str, Any], prefix: str = "") -> C:
     hints = typing.get_type_hints(cls)
     names = {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
     renamed = getattr(cls, "RENAMED_FIELDS", {})
-    for old in sorted(set(data) & set(renamed)):
-        raise InputError(f"{prefix}{old}: {renamed[old]}")
+    old = sorted(set(data) & set(renamed))
+    if old:
+        raise InputError(f"{prefix}{old[0]}: {renamed[old[0]]}")
     unknown = sorted(set(data) - names)
     if unknown:
         raise InputError(

@@ -16,6 +16,7 @@ import numpy as np
 
 from needsrl.agents.config import needs_sources
 from needsrl.agents.networks import LINK_POSE, MATE_NEEDS, MapCNN, RobotNetwork
+from needsrl.agents.runtime import MATE
 
 
 def _np(t) -> np.ndarray:
@@ -257,8 +258,6 @@ class TeamPolicy:
     """All robots of one world, batch 1: each encodes, UAV and UGV swap their predictions
     of this step (while linked), then each decides; mean actions."""
 
-    MATE = {"uav_0": "ugv_0", "ugv_0": "uav_0"}
-
     def __init__(self, policies: dict[str, NumpyPolicy]) -> None:
         self.policies = dict(policies)
         self.states = {a: p.initial_state() for a, p in self.policies.items()}
@@ -276,7 +275,7 @@ class TeamPolicy:
         actions = {}
         for a, policy in self.policies.items():
             features, _, prediction = encoded[a]
-            mate = self.MATE.get(a)
+            mate = MATE.get(a)
             link = float(obs[a]["comm"][0]) if "comm" in obs[a] else 0.0
             mate_pred = encoded[mate][2] if mate in encoded else None
             actions[a], _ = policy.decide(

@@ -16,7 +16,7 @@ from gymnasium import spaces
 
 from needsrl.agents.config import AgentConfig
 from needsrl.agents.networks import FixedNeeds, LSTMState, RobotNetwork
-from needsrl.world.config import TEAM, UAV, UGV
+from needsrl.world.config import ROBOTS, TEAM, UAV, UGV
 
 MATE = {UAV: UGV, UGV: UAV}
 
@@ -53,8 +53,8 @@ class NeedsAgents:
     """One :class:`RobotNetwork` per robot, keyed by agent id; no parameters shared.
 
     ``configs`` maps each agent id to its :class:`AgentConfig` (a run gives the team one and
-    the target another); one AgentConfig serves every robot. ``fixed`` maps agent ids to
-    evaluation-time interventions (:class:`FixedNeeds`).
+    the target another); a single AgentConfig given is used for every robot. ``fixed`` maps
+    agent ids to evaluation-time interventions (:class:`FixedNeeds`).
     """
 
     def __init__(
@@ -63,14 +63,21 @@ class NeedsAgents:
         configs: AgentConfig | dict[str, AgentConfig],
         agents: list[str],
         fixed: dict[str, FixedNeeds] | None = None,
+        seed: int | None = None,
     ) -> None:
+        """``seed``: initialise each network from its own stream (the seed and its place in
+        ``ROBOTS``), so one robot's sizes never shift another's initial weights; without
+        it the networks draw from torch's global generator, one after another."""
         self.agents = list(agents)
         if isinstance(configs, AgentConfig):
             configs = dict.fromkeys(self.agents, configs)
         self.configs = {a: configs[a] for a in self.agents}
-        self.networks = {
-            a: RobotNetwork(obs_spaces[a], self.configs[a], a in TEAM) for a in self.agents
-        }
+        self.networks = {}
+        for a in self.agents:
+            with torch.random.fork_rng(devices=[], enabled=seed is not None):
+                if seed is not None:
+                    torch.manual_seed(seed * len(ROBOTS) + ROBOTS.index(a))
+                self.networks[a] = RobotNetwork(obs_spaces[a], self.configs[a], a in TEAM)
         self.fixed = dict(fixed or {})
 
     def initial_states(self, n: int) -> dict[str, LSTMState]:

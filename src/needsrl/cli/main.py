@@ -89,6 +89,8 @@ def cmd_train(args: argparse.Namespace) -> int:
         if args.out is None:
             raise InputError("--out: required for a new run (or --resume RUN_DIR)")
         out = args.out
+        if out.exists() and not out.is_dir():
+            raise InputError(f"--out: {out} is a file; allowed: a run folder (created if missing)")
         if (out / "checkpoint.pt").exists():
             raise InputError(
                 f"--out: {out} already holds a run; use --resume {out} or a new folder"

@@ -16,7 +16,7 @@ import numpy as np
 
 from needsrl.configs import InputError
 from needsrl.env import spaces as S
-from needsrl.env.needs_step import NeedsModel
+from needsrl.env.needs_step import NeedsModel, NeedsStep
 from needsrl.env.spaces import make_sensors
 from needsrl.policies import Policy, make_policy, reset_policy
 from needsrl.sensing.maps import (
@@ -94,6 +94,7 @@ class TrackingCore:
         self.steps = np.zeros(b, np.int64)
         self.tracked_steps = np.zeros(b, np.int64)
         self.trails = np.zeros((b, cfg.max_steps + 1, 3, 2))
+        self.last_needs: NeedsStep | None = None  # set by every observe()
 
     # --- episodes -------------------------------------------------------------------------
     def reset(self, index: int, seed: int | None = None) -> None:
@@ -144,9 +145,16 @@ class TrackingCore:
         for _ in range(tries):
             uav = sample_free_point(layout, rng, margin)
             try:  # the UGV's ring first, then the target's (the order of the draws)
-                ugv, target = (
-                    sample_free_point(layout, rng, margin, uav, getattr(cfg, f), field=f)
-                    for f in ("team_spawn_distance", "target_spawn_distance")
+                ugv = sample_free_point(
+                    layout, rng, margin, uav, cfg.team_spawn_distance, field="team_spawn_distance"
+                )
+                target = sample_free_point(
+                    layout,
+                    rng,
+                    margin,
+                    uav,
+                    cfg.target_spawn_distance,
+                    field="target_spawn_distance",
                 )
             except InputError as err:
                 blocked = err

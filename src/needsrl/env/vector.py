@@ -119,19 +119,20 @@ def _worker(conn: Any, config: dict, num_envs: int, target_policy: Any, autorese
     try:
         while True:
             cmd, data = conn.recv()
-            if cmd == "reset":
-                for b, seed in enumerate(data):
-                    core.reset(b, seed)
-                batch = core.observe()
-                conn.send((batch.obs, batch.infos))
-            elif cmd == "step":
-                conn.send(_step_autoreset(core, data, autoreset))
-            elif cmd == "close":
+            if cmd == "close":
                 break
+            try:
+                if cmd == "reset":
+                    for b, seed in enumerate(data):
+                        core.reset(b, seed)
+                    batch = core.observe()
+                    conn.send((batch.obs, batch.infos))
+                elif cmd == "step":
+                    conn.send(_step_autoreset(core, data, autoreset))
+            except InputError as err:  # e.g. a start the config cannot meet: the parent
+                conn.send(err)  # raises it, and this worker serves the next command
     except (EOFError, KeyboardInterrupt):
         pass
-    except InputError as err:  # e.g. a start the config cannot meet: the parent raises it
-        conn.send(err)
     finally:
         core.close()
         conn.close()
@@ -243,6 +244,8 @@ class VectorTrackingEnv:
         if self._core is None:
             raise NotImplementedError("robot_needs needs the in-process vector env (workers=0)")
         n = self._core.last_needs
+        if n is None:
+            raise InputError("robot_needs: no step observed yet; call reset() first")
         return {
             a: {
                 "needs": n.needs[index, i],

@@ -3,6 +3,8 @@
 Batch ``k`` of a run of episodes resets the vector env with seed ``seed + k * num_envs``, so
 world ``i`` of it plays episode ``k * num_envs + i`` with env seed ``seed + that index``
 whatever the batch size: rendering episode 0 with one world replays evaluation episode 0.
+That holds for mean actions and scripted teams other than ``random``; sampled actions and
+the ``random`` team draw one batch at a time, so they depend on the batch size.
 """
 
 from __future__ import annotations

@@ -13,7 +13,6 @@ from typing import Any
 
 import torch
 
-import needsrl
 from needsrl.agents.networks import FixedNeeds
 from needsrl.agents.runtime import NeedsAgents
 from needsrl.configs import InputError, load_yaml, to_dict
@@ -22,9 +21,8 @@ from needsrl.env.spaces import observation_spaces
 from needsrl.env.vector import VectorTrackingEnv
 from needsrl.experiments.episodes import NetworkActor, ScriptedTeam, play_episodes
 from needsrl.policies import POLICIES
-from needsrl.training.checkpoint import load_checkpoint, load_network
-from needsrl.training.config import TrainConfig
-from needsrl.training.trainer import config_differences
+from needsrl.training.checkpoint import check_belongs, load_checkpoint, load_network
+from needsrl.training.config import RESUMABLE, TrainConfig
 from needsrl.world.config import TEAM, EnvConfig
 
 EVAL_SEED = 1_000_000
@@ -51,16 +49,8 @@ def load_run(run: str | Path, checkpoint: str = "last") -> tuple[TrainConfig, di
             f"run: {cfg.select_every}) after its first selection; use --checkpoint last"
         )
     ckpt = load_checkpoint(path)
-    if ckpt["version"] != needsrl.__version__:
-        raise InputError(
-            f"{path}: written by needsrl {ckpt['version']}, this is {needsrl.__version__}"
-        )
-    diff = config_differences(ckpt["config"], to_dict(cfg))
-    if diff:
-        raise InputError(
-            f"{path}: its config differs from {run / 'config.yaml'} in {', '.join(diff)}; "
-            "the networks were trained for the checkpoint's"
-        )
+    # A resume may have raised the budget in config.yaml since this checkpoint was written.
+    check_belongs(ckpt, to_dict(cfg), path, run / "config.yaml", ignore=RESUMABLE)
     return cfg, ckpt
 
 
@@ -88,6 +78,11 @@ def parse_shares(field: str, value: str | Sequence[float] | None) -> torch.Tenso
     if not ok:
         raise InputError(f"{field}: got {value!r}; allowed: three shares E,R,G >= 0 summing to 1")
     return torch.tensor(parts, dtype=torch.float32)
+
+
+def _shares_list(shares: torch.Tensor | None) -> list[float] | None:
+    """A fixed share vector as the numbers given (float32 rounding removed), or None."""
+    return None if shares is None else [round(float(x), 6) for x in shares]
 
 
 def load_agents(
@@ -145,8 +140,8 @@ def evaluate_run(
         "update": ckpt["counters"]["update"],
         "target": scripted or "self (trained target)",
         "actions": "sampled" if sampled else "mean",
-        "fix_own": None if fixed.own is None else fixed.own.tolist(),
-        "fix_others": None if fixed.others is None else fixed.others.tolist(),
+        "fix_own": _shares_list(fixed.own),
+        "fix_others": _shares_list(fixed.others),
         **log.summary(),
     }
 

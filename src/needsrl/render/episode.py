@@ -269,6 +269,8 @@ def render_episodes(
     if not isinstance(episodes, int) or episodes < 1:
         raise InputError(f"episodes: got {episodes!r}; allowed: an integer >= 1")
     out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"out_dir: {out} is a file; allowed: a folder (created if missing)")
     out.mkdir(parents=True, exist_ok=True)
     env = TrackingEnv(config or EnvConfig(), render_mode="rgb_array")
     writer = write_gif if fmt == "gif" else write_mp4

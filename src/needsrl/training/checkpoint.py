@@ -8,7 +8,9 @@ from typing import Any
 
 import torch
 
-from needsrl.configs import InputError
+from needsrl.configs import InputError, to_dict
+from needsrl.training.config import RESUMABLE, TrainConfig
+from needsrl.world.config import TARGET
 
 FORMAT = 3
 """Version of the checkpoint layout; bumped when it changes (2: networks gained a LayerNorm;
@@ -64,6 +66,38 @@ def load_checkpoint(path: str | Path, kind: str = "networks") -> dict[str, Any]:
     return data
 
 
+def config_differences(a: dict, b: dict, prefix: str = "") -> list[str]:
+    """Dotted names of fields whose values differ between two config dicts."""
+    out = []
+    for k in sorted(set(a) | set(b)):
+        if isinstance(a.get(k), dict) and isinstance(b.get(k), dict):
+            out += config_differences(a[k], b[k], f"{prefix}{k}.")
+        elif a.get(k) != b.get(k):
+            out.append(f"{prefix}{k}")
+    return out
+
+
+def check_belongs(
+    ckpt: dict[str, Any], config: dict, source: str | Path, against: str, ignore: tuple = ()
+) -> None:
+    """Refuse ``ckpt`` unless this version wrote it and its config equals ``config`` (a
+    config dict, ``against`` names where it came from) but for the dotted names in
+    ``ignore``."""
+    from needsrl import __version__  # local: the package imports this module
+
+    if ckpt["version"] != __version__:
+        raise InputError(
+            f"{source}: written by needsrl {ckpt['version']}, this is {__version__}; "
+            "train the run again"
+        )
+    diff = [d for d in config_differences(ckpt["config"], config) if d not in ignore]
+    if diff:
+        raise InputError(
+            f"{source}: its config differs in {', '.join(diff)} from {against}"
+            + (f"; only {', '.join(ignore)} may differ" if ignore else "")
+        )
+
+
 def load_network(net: torch.nn.Module, state: dict[str, Any], source: str | Path) -> None:
     """``net.load_state_dict(state)``; a mismatch raises :class:`InputError` naming ``source``."""
     try:
@@ -73,3 +107,32 @@ def load_network(net: torch.nn.Module, state: dict[str, Any], source: str | Path
         raise InputError(
             f"{source}: its network does not fit this config's ({first[-1].strip()})"
         ) from err
+
+
+def read_resume(out: Path, cfg: TrainConfig) -> dict[str, Any]:
+    """The checkpoint a resume of ``out`` starts from, checked against ``cfg`` and this
+    version before any world is built (a refused resume holds no Bullet client)."""
+    data = load_checkpoint(out / "checkpoint.pt", kind="resume")
+    check_belongs(data, to_dict(cfg), out / "checkpoint.pt", "the resumed config", ignore=RESUMABLE)
+    return data
+
+
+def read_frozen(cfg: TrainConfig) -> dict[str, Any]:
+    """The checkpoint whose target network plays a frozen target: it must hold one, for
+    this version, the same env and the same target_agent as this run."""
+    frozen = load_checkpoint(cfg.target_checkpoint)
+    if TARGET not in frozen["networks"]:
+        raise InputError(
+            f"target_checkpoint: {cfg.target_checkpoint} holds no target network "
+            "(its run played a scripted target); pick a run whose target learned"
+        )
+    parts = ("env", "target_agent")
+    mine = {k: v for k, v in to_dict(cfg).items() if k in parts}
+    theirs = {k: v for k, v in frozen["config"].items() if k in parts}
+    check_belongs(
+        {"version": frozen["version"], "config": theirs},
+        mine,
+        f"target_checkpoint {cfg.target_checkpoint}",
+        "this run's env and target_agent",
+    )
+    return frozen

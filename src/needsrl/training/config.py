@@ -2,17 +2,22 @@
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass, field
 from typing import ClassVar
 
 from needsrl.agents.config import AgentConfig
 from needsrl.configs import check, check_finite
+from needsrl.env.vector import MAX_WORLDS_PER_PROCESS
 from needsrl.policies import POLICIES
 from needsrl.world.config import TARGET, UAV, UGV, EnvConfig
 
-MAX_TRAIN_WORLDS = 1024
-"""Most worlds one run steps (each holds a Bullet client of tens of MB)."""
+MAX_TRAIN_WORLDS = MAX_WORLDS_PER_PROCESS - 10
+"""Most training worlds of one run: the process's Bullet clients, less the validation
+worlds that pick best.pt."""
+MAX_TORCH_THREADS = 64
+"""Upper bound of torch_threads (the trainer uses at most the machine's cores)."""
+RESUMABLE = ("total_env_steps", "max_minutes", "checkpoint_every")
+"""Fields a resumed run may change; any other difference from the saved config is refused."""
 
 
 @dataclass(frozen=True)
@@ -124,11 +129,10 @@ class TrainConfig:
             f"an integer from 1 to {MAX_TRAIN_WORLDS} (each world holds its own Bullet client)",
             self.num_envs,
         )
-        cores = os.cpu_count() or 1
         check(
-            isinstance(self.torch_threads, int) and 1 <= self.torch_threads <= max(cores, 2),
+            isinstance(self.torch_threads, int) and 1 <= self.torch_threads <= MAX_TORCH_THREADS,
             "torch_threads",
-            f"an integer from 1 to {max(cores, 2)} (this machine's cores)",
+            f"an integer from 1 to {MAX_TORCH_THREADS}",
             self.torch_threads,
         )
         check(

@@ -109,7 +109,7 @@ class EpisodeStats:
         if not done.any():
             return
         own, sparring = done & self.learned, done & ~self.learned
-        team = sum(self.running[a] for a in self.agents if a in TEAM)
+        team = sum((self.running[a] for a in self.agents if a in TEAM), np.zeros(len(done)))
         for a in self.agents:
             counted = own if a == TARGET else done
             self.returns[a] += self.running[a][counted].tolist()
@@ -117,8 +117,7 @@ class EpisodeStats:
         final = infos["final_info"][self.agents[0]]
         self.success += final["success"][own].tolist()
         self.tracked += final["tracked_fraction"][own].tolist()
-        if isinstance(team, np.ndarray):  # an env without team robots (tests) has none
-            self.sparring_team += team[sparring].tolist()
+        self.sparring_team += team[sparring].tolist()
         self.sparring_success += final["success"][sparring].tolist()
 
     def summary(self) -> dict[str, float]:

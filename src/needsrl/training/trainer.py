@@ -10,6 +10,7 @@ resumed run always continues from a state that existed, exactly as an uninterrup
 
 from __future__ import annotations
 
+import os
 import resource
 import signal
 import time
@@ -27,50 +28,19 @@ from needsrl.configs import InputError, save_yaml, to_dict
 from needsrl.env.vector import VectorTrackingEnv
 from needsrl.experiments.episodes import NetworkActor, play_episodes
 from needsrl.policies import make_policy, reset_policy
-from needsrl.training.checkpoint import load_checkpoint, load_network, save_checkpoint
+from needsrl.training.checkpoint import load_network, read_frozen, read_resume, save_checkpoint
 from needsrl.training.config import TrainConfig
 from needsrl.training.logger import RunLogger
 from needsrl.training.ppo import ppo_update, sequence_orders
 from needsrl.training.rollout import EpisodeStats, RobotRollout, gae
 from needsrl.world.config import TARGET, TEAM
 
-RESUMABLE = ("total_env_steps", "max_minutes", "checkpoint_every")
-"""Fields a resumed run may change; any other difference from the saved config is refused."""
 SELECT_SEED = 2_000_000
 """First seed of the validation worlds that pick best.pt: neither the training seeds
 (``seed`` on) nor the evaluation seeds (``EVAL_SEED`` = 1,000,000 on)."""
 
 Obs = dict[str, dict[str, torch.Tensor]]
 """Per agent, each observation key as a tensor ``[N, ...]``."""
-
-
-def config_differences(a: dict, b: dict, prefix: str = "") -> list[str]:
-    """Dotted names of fields whose values differ between two config dicts."""
-    out = []
-    for k in sorted(set(a) | set(b)):
-        if isinstance(a.get(k), dict) and isinstance(b.get(k), dict):
-            out += config_differences(a[k], b[k], f"{prefix}{k}.")
-        elif a.get(k) != b.get(k):
-            out.append(f"{prefix}{k}")
-    return out
-
-
-def read_resume(out: Path, cfg: TrainConfig) -> dict[str, Any]:
-    """The checkpoint a resume of ``out`` starts from, checked against ``cfg`` and this
-    version before any world is built (a refused resume holds no Bullet client)."""
-    data = load_checkpoint(out / "checkpoint.pt", kind="resume")
-    if data["version"] != needsrl.__version__:
-        raise InputError(
-            f"{out}: checkpoint from needsrl {data['version']}, this is "
-            f"{needsrl.__version__}; start a new run"
-        )
-    diff = [d for d in config_differences(data["config"], to_dict(cfg)) if d not in RESUMABLE]
-    if diff:
-        raise InputError(
-            f"{out}: the checkpoint's config differs in {', '.join(diff)}; only "
-            f"{', '.join(RESUMABLE)} may change on resume"
-        )
-    return data
 
 
 class Trainer:
@@ -88,15 +58,10 @@ class Trainer:
         self.cfg, self.out = cfg, Path(out_dir)
         # Everything that can refuse the run is read before the worlds are built.
         saved = read_resume(self.out, cfg) if resume else None
-        frozen = None
-        if cfg.target == "frozen":
-            frozen = load_checkpoint(cfg.target_checkpoint)
-            if TARGET not in frozen["networks"]:
-                raise InputError(
-                    f"target_checkpoint: {cfg.target_checkpoint} holds no target network "
-                    "(its run played a scripted target); pick a run whose target learned"
-                )
-        torch.set_num_threads(cfg.torch_threads)
+        frozen = read_frozen(cfg) if cfg.target == "frozen" else None
+        # More threads than cores only slow down; a config from a larger machine still runs.
+        self.threads = min(cfg.torch_threads, os.cpu_count() or 1)
+        torch.set_num_threads(self.threads)
         torch.manual_seed(cfg.seed)
         scripted = cfg.target if cfg.target not in ("learn", "frozen") else None
         self.env = env or VectorTrackingEnv(cfg.env, cfg.num_envs, target_policy=scripted)
@@ -110,7 +75,7 @@ class Trainer:
         cfg, n = self.cfg, self.cfg.num_envs
         names = self.env.possible_agents
         spaces = {a: self.env.observation_space(a) for a in names}
-        self.agents = NeedsAgents(spaces, cfg.agent_configs(), names)
+        self.agents = NeedsAgents(spaces, cfg.agent_configs(), names, seed=cfg.seed)
         self.trained = [a for a in names if not (a == TARGET and cfg.target == "frozen")]
         if frozen is not None:
             load_network(
@@ -140,7 +105,7 @@ class Trainer:
             a: own if a == TARGET and len(self.sparring) else slice(None) for a in names
         }
         self.generator = torch.Generator().manual_seed(cfg.seed)
-        workers = min(cfg.torch_threads, len(self.trained)) if cfg.parallel_updates else 1
+        workers = min(self.threads, len(self.trained)) if cfg.parallel_updates else 1
         self.pool = ThreadPoolExecutor(workers, "needsrl-ppo") if workers > 1 else None
         self.select_env: VectorTrackingEnv | None = None
         self.update, self.env_steps, self.elapsed = 0, 0, 0.0
@@ -275,7 +240,7 @@ class Trainer:
         final = {a: to_torch(infos["final_observation"][a]) for a in rew}
         after = {a: d.state for a, d in dec.items()}
         with torch.inference_mode():
-            values = self.agents.act(final, after, torch.zeros(len(done)))
+            values = self.agents.act(final, after, torch.zeros(len(done)), deterministic=True)
         mask = torch.as_tensor(done, dtype=torch.float32)
         return {a: r + self.cfg.gamma * values[a].value * mask for a, r in rew.items()}
 
@@ -337,7 +302,8 @@ class Trainer:
         """GAE and one PPO update per trained robot."""
         cfg = self.cfg
         obs = {a: to_torch(self.obs[a]) for a in self.agents.agents}
-        last = self._decide(obs)
+        with torch.inference_mode():  # values only: no action is sampled
+            last = self.agents.act(obs, self.states, self.starts, deterministic=True)
         orders = {}
         for a in self.trained:
             buf, cols = self.buffers[a], self.columns[a]
@@ -365,7 +331,7 @@ class Trainer:
             try:
                 results = list(self.pool.map(update, self.trained))
             finally:
-                torch.set_num_threads(cfg.torch_threads)
+                torch.set_num_threads(self.threads)
         metrics: dict[str, float] = {}
         for a, out in zip(self.trained, results, strict=True):
             metrics.update({k.replace("losses/", f"losses/{a}/"): v for k, v in out.items()})

@@ -154,14 +154,14 @@ def test_same_seed_gives_identical_metrics(tmp_path):
 
 def test_parallel_updates_are_deterministic_and_match_sequential_ones(tmp_path):
     # Two torch threads: the three robots' updates run in two threads, one torch thread each.
-    runs = {}
+    runs, threads = {}, torch.get_num_threads()
     for name, parallel in (("a", True), ("b", True), ("sequential", False)):
         t = Trainer(small(torch_threads=2, parallel_updates=parallel), tmp_path / name)
         assert (t.pool is not None) == parallel
         t.run(progress=False)
         t.close()
         runs[name] = _metrics(tmp_path / name)
-    assert torch.get_num_threads() == 2  # restored after the parallel updates
+    assert torch.get_num_threads() == threads  # the caller's, restored by close()
     assert runs["a"] == runs["b"]
     for par, seq in zip(runs["a"], runs["sequential"], strict=True):
         assert par.keys() == seq.keys()

@@ -61,13 +61,18 @@ class Trainer:
         frozen = read_frozen(cfg) if cfg.target == "frozen" else None
         # More threads than cores only slow down; a config from a larger machine still runs.
         self.threads = min(cfg.torch_threads, os.cpu_count() or 1)
-        torch.set_num_threads(self.threads)
+        # Inference runs on one thread: the batched networks gain under 5% from a second,
+        # and with another process busy on the cores the second thread's barrier waits
+        # slowed it 80x (BENCHMARKS.md). The updates use ``self.threads`` (see learn).
+        self._caller_threads = torch.get_num_threads()  # restored by close()
+        torch.set_num_threads(1)
         torch.manual_seed(cfg.seed)
         scripted = cfg.target if cfg.target not in ("learn", "frozen") else None
         self.env = env or VectorTrackingEnv(cfg.env, cfg.num_envs, target_policy=scripted)
         try:
             self._build(saved, frozen)
         except BaseException:
+            torch.set_num_threads(self._caller_threads)
             self.env.close()
             raise
 
@@ -323,15 +328,14 @@ class Trainer:
                 self.agents.networks[a], self.optimizers[a], self.buffers[a], cfg, orders[a]
             )
 
-        if self.pool is None:
-            results = [update(a) for a in self.trained]
-        else:
-            # Each robot's update touches only its own network and optimiser.
-            torch.set_num_threads(1)
+        if self.pool is None:  # one update after another, each on all threads
+            torch.set_num_threads(self.threads)
             try:
-                results = list(self.pool.map(update, self.trained))
+                results = [update(a) for a in self.trained]
             finally:
-                torch.set_num_threads(self.threads)
+                torch.set_num_threads(1)
+        else:  # side by side, one thread each: a robot's update touches only its own state
+            results = list(self.pool.map(update, self.trained))
         metrics: dict[str, float] = {}
         for a, out in zip(self.trained, results, strict=True):
             metrics.update({k.replace("losses/", f"losses/{a}/"): v for k, v in out.items()})
@@ -400,6 +404,7 @@ class Trainer:
         return history
 
     def close(self) -> None:
+        torch.set_num_threads(self._caller_threads)
         self.env.close()
         if self.select_env is not None:
             self.select_env.close()

@@ -28,7 +28,8 @@ class _Conv:
 
     Activations are channel-last ``[pixels, channels]`` flattened; the gather index maps
     every (output pixel, input channel, ky, kx) tap to its input value, or to a trailing
-    zero for taps in the padding.
+    zero for taps in the padding, and one more column to a trailing one, whose weight row
+    is the bias (one NumPy call fewer than adding it).
     """
 
     def __init__(
@@ -44,16 +45,15 @@ class _Conv:
         y, x = oy * 2 + ky - 1, ox * 2 + kx - 1
         inside = (y >= 0) & (y < h) & (x >= 0) & (x < w)
         flat = (y * w + x) * in_c + c if channel_last else (c * h + y) * w + x
-        self.index = np.where(inside, flat, in_c * h * w).reshape(
-            self.out_hw[0] * self.out_hw[1], -1
-        )
-        self.weight = weight.reshape(out_c, -1).T.copy()  # [in_c * k * k, out_c]
-        self.bias = bias
+        zero = in_c * h * w
+        index = np.where(inside, flat, zero).reshape(self.out_hw[0] * self.out_hw[1], -1)
+        self.index = np.concatenate([index, np.full((len(index), 1), zero + 1)], 1)
+        # [in_c * k * k + 1, out_c]: the taps' weights, then the bias
+        self.weight = np.concatenate([weight.reshape(out_c, -1).T, bias[None]]).copy()
 
     def __call__(self, flat_in: np.ndarray) -> np.ndarray:
-        """Flat input (plus the trailing zero) -> ``[pixels, out_c]`` after ReLU."""
+        """Flat input (plus the trailing zero and one) -> ``[pixels, out_c]`` after ReLU."""
         out = np.take(flat_in, self.index) @ self.weight
-        out += self.bias
         return np.maximum(out, 0.0, out=out)
 
 
@@ -68,19 +68,19 @@ class _CNN:
         # Our feature p * C + c is torch's flattened feature c * P + p.
         p, c = np.meshgrid(np.arange(pixels), np.arange(channels), indexing="ij")
         self.torch_order = (c * pixels + p).reshape(-1)
-        # Flat inputs of both layers with the trailing zero the padding taps read; reused
-        # across calls (one instance per control loop), which saves two allocations.
-        self.in1 = np.zeros(int(np.prod(shape)) + 1, np.float32)
+        # Flat inputs of both layers with the trailing zero (padding taps) and one (bias);
+        # reused across calls (one instance per control loop), which saves allocations.
+        self.in1 = np.zeros(int(np.prod(shape)) + 2, np.float32)
         p1 = self.c1.out_hw[0] * self.c1.out_hw[1]
-        self.in2 = np.zeros(p1 * conv1.out_channels + 1, np.float32)
-        self.out1 = self.in2[:-1].reshape(p1, conv1.out_channels)
+        self.in2 = np.zeros(p1 * conv1.out_channels + 2, np.float32)
+        self.in1[-1] = self.in2[-1] = 1.0
+        self.out1 = self.in2[:-2].reshape(p1, conv1.out_channels)
         self.mm1 = np.empty_like(self.out1)
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
-        self.in1[:-1] = x.reshape(-1)
+        self.in1[:-2] = x.reshape(-1)
         # np.take beats fancy indexing for the first layer's large gather on this machine.
         h1 = np.matmul(np.take(self.in1, self.c1.index), self.c1.weight, out=self.mm1)
-        h1 += self.c1.bias
         np.maximum(h1, 0.0, out=self.out1)
         return self.c2(self.in2).reshape(-1)
 
@@ -143,7 +143,10 @@ class NumpyPolicy:
             start = n_map + n_vec + n_needs
             n_mate = len(self.mate_cnn.torch_order)
             rows += [start + self.mate_cnn.torch_order, start + n_mate + np.arange(net.blocks[4])]
-        self.mlp[0] = (self.mlp[0][0][np.concatenate(rows)].copy(), self.mlp[0][1])
+        # The first layer's bias is its last row, read by a trailing one in the input.
+        w0, b0 = self.mlp[0][0][np.concatenate(rows)], self.mlp[0][1]
+        self.w0 = np.concatenate([w0, b0[None]]).astype(np.float32)
+        self.one = np.ones(1, np.float32)
         self.needs_zeros = np.zeros(n_needs, np.float32)
         lstm = net.lstm
         d = self.dim = cfg.feature_dim
@@ -151,8 +154,8 @@ class NumpyPolicy:
         # sigmoid gates (i, f, o; not g) is folded into their weights.
         scale = np.repeat(np.array([0.5, 0.5, 1.0, 0.5], np.float32), d)
         w = np.concatenate([_np(lstm.weight_ih).T, _np(lstm.weight_hh).T])
-        self.w_lstm = (w * scale).astype(np.float32)
-        self.b_lstm = ((_np(lstm.bias_ih) + _np(lstm.bias_hh)) * scale).astype(np.float32)
+        b = _np(lstm.bias_ih) + _np(lstm.bias_hh)
+        self.w_lstm = (np.concatenate([w, b[None]]) * scale).astype(np.float32)  # bias last
         # Everything after the LSTM reads the layer-normalised features through one matrix:
         # the feature rows of the three predictors' first layers, the actor's and the
         # critic's, with the LayerNorm's scale and shift folded in
@@ -199,13 +202,16 @@ class NumpyPolicy:
         if self.mate_cnn is not None:
             link = obs["comm"][0]
             # Unlinked, the teammate's features are multiplied by 0: skip its CNN.
-            mate = self.mate_cnn(obs["comm_map"]) * link if link else self.mate_zeros
+            mate = self.mate_zeros
+            if link:
+                mate = self.mate_cnn(obs["comm_map"])
+                mate = mate if link == 1.0 else mate * link
             parts += [mate, obs["comm"][LINK_POSE]]
-        x = np.concatenate(parts)
-        for w, b in self.mlp:
-            x = np.maximum(x @ w + b, 0.0)
+        x = np.maximum(np.concatenate([*parts, self.one]) @ self.w0, 0.0)
+        w1, b1 = self.mlp[1]
+        x = np.maximum(x @ w1 + b1, 0.0)
         h, c = state
-        t = np.tanh(np.concatenate([x, h]) @ self.w_lstm + self.b_lstm)
+        t = np.tanh(np.concatenate([x, h, self.one]) @ self.w_lstm)
         s, d = t * 0.5 + 0.5, self.dim  # the sigmoid gates; slices: np.split is slow here
         c = s[d : 2 * d] * c + s[:d] * t[2 * d : 3 * d]
         h = s[3 * d :] * np.tanh(c)

@@ -39,29 +39,36 @@ def test_no_far_enough_destination_raises_naming_the_field():
     env.close()
 
 
-def test_ugv_and_target_that_cannot_start_apart_raise_naming_the_fields():
-    # Free starts fill a 0.9 m square: the UGV and the target would overlap.
-    env = make_env(
-        arena_size=10.0,
-        layout=ring_layout(5.0, 1.25),
-        team_spawn_distance=(0.0, 1.5),
-        target_spawn_distance=(0.0, 1.5),
-        destination_min_distance=0.0,
-    )
-    with pytest.raises(InputError, match="^team_spawn_distance / target_spawn_distance"):
-        env.reset(seed=0)
-    env.close()
-
-
-def test_blocked_spawn_rings_raise_naming_the_fields():
-    # The UGV's ring (9.9 to 10 m from the UAV) never meets the 6.9 m free square.
-    env = make_env(
-        arena_size=20.0,
-        layout=ring_layout(10.0, 4.25),
-        team_spawn_distance=(9.9, 10.0),
-        destination_min_distance=5.0,
-    )
-    with pytest.raises(InputError, match="team_spawn_distance"):
+@pytest.mark.parametrize(
+    ("overrides", "match"),
+    [
+        # Free starts fill a 0.9 m square: the UGV and the target would overlap.
+        (
+            dict(
+                arena_size=10.0,
+                layout=ring_layout(5.0, 1.25),
+                team_spawn_distance=(0.0, 1.5),
+                target_spawn_distance=(0.0, 1.5),
+                destination_min_distance=0.0,
+            ),
+            "^team_spawn_distance / target_spawn_distance",
+        ),
+        # The UGV's ring (9.9 to 10 m from the UAV) never meets the 6.9 m free square.
+        (
+            dict(
+                arena_size=20.0,
+                layout=ring_layout(10.0, 4.25),
+                team_spawn_distance=(9.9, 10.0),
+                destination_min_distance=5.0,
+            ),
+            "team_spawn_distance",
+        ),
+    ],
+    ids=["ugv_and_target_cannot_start_apart", "blocked_spawn_rings"],
+)
+def test_spawns_that_cannot_be_met_raise_naming_the_fields(overrides, match):
+    env = make_env(**overrides)
+    with pytest.raises(InputError, match=match):
         env.reset(seed=0)
     env.close()
 

@@ -131,7 +131,7 @@ class NumpyPolicy:
         self.team = net.team
         self.cnn = _CNN(net.map_cnn, obs_shapes["map"])
         self.mate_cnn = _CNN(net.mate_cnn, obs_shapes["comm_map"]) if net.mate_cnn else None
-        self.mlp = [_linear(net.mlp[0]), _linear(net.mlp[2])]
+        first, self.mlp1 = _linear(net.mlp[0]), _linear(net.mlp[2])
         if self.mate_cnn is not None:
             self.mate_zeros = np.zeros(len(self.mate_cnn.torch_order), np.float32)
         # Rows of the first MLP layer follow the torch input blocks (map features, vector,
@@ -144,7 +144,7 @@ class NumpyPolicy:
             n_mate = len(self.mate_cnn.torch_order)
             rows += [start + self.mate_cnn.torch_order, start + n_mate + np.arange(net.blocks[4])]
         # The first layer's bias is its last row, read by a trailing one in the input.
-        w0, b0 = self.mlp[0][0][np.concatenate(rows)], self.mlp[0][1]
+        w0, b0 = first[0][np.concatenate(rows)], first[1]
         self.w0 = np.concatenate([w0, b0[None]]).astype(np.float32)
         self.one = np.ones(1, np.float32)
         self.needs_zeros = np.zeros(n_needs, np.float32)
@@ -208,7 +208,7 @@ class NumpyPolicy:
                 mate = mate if link == 1.0 else mate * link
             parts += [mate, obs["comm"][LINK_POSE]]
         x = np.maximum(np.concatenate([*parts, self.one]) @ self.w0, 0.0)
-        w1, b1 = self.mlp[1]
+        w1, b1 = self.mlp1
         x = np.maximum(x @ w1 + b1, 0.0)
         h, c = state
         t = np.tanh(np.concatenate([x, h, self.one]) @ self.w_lstm)

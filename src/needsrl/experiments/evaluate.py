@@ -20,7 +20,7 @@ from needsrl.env.core import acting_robots
 from needsrl.env.spaces import observation_spaces
 from needsrl.env.vector import VectorTrackingEnv
 from needsrl.experiments.episodes import NetworkActor, ScriptedTeam, play_episodes
-from needsrl.policies import POLICIES
+from needsrl.policies import TARGET_POLICIES
 from needsrl.training.checkpoint import check_belongs, load_checkpoint, load_network
 from needsrl.training.config import RESUMABLE, TrainConfig
 from needsrl.world.config import TEAM, EnvConfig
@@ -57,7 +57,7 @@ def load_run(run: str | Path, checkpoint: str = "last") -> tuple[TrainConfig, di
 def opponent(cfg: TrainConfig, target: str) -> str | None:
     """The scripted target policy to play (``None``: the run's trained target network).
     ``target``: ``self`` (the run's own target) or a policy name."""
-    allowed = ("self", *sorted(set(POLICIES) - {"greedy_pursuit"}))
+    allowed = ("self", *TARGET_POLICIES)
     if target not in allowed:
         raise InputError(f"target: got {target!r}; allowed: one of {allowed}")
     if target != "self":

@@ -11,6 +11,7 @@ on a diagonal (the action box is scaled per axis).
 
 from needsrl.policies.scripted import (
     POLICIES,
+    TARGET_POLICIES,
     Evasive,
     GreedyPursuit,
     Policy,
@@ -22,6 +23,7 @@ from needsrl.policies.scripted import (
 
 __all__ = [
     "POLICIES",
+    "TARGET_POLICIES",
     "Evasive",
     "GreedyPursuit",
     "Policy",

@@ -260,6 +260,8 @@ POLICIES: dict[str, Callable[[], Policy]] = {
     "greedy_pursuit": GreedyPursuit,
 }
 """Scripted policies by name; each entry builds a fresh policy."""
+TARGET_POLICIES = tuple(sorted(set(POLICIES) - {"greedy_pursuit"}))
+"""The names of the scripted policies that can drive the target."""
 
 
 def make_policy(policy: str | Policy | type, fresh: bool = False) -> Policy:

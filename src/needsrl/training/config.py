@@ -8,7 +8,7 @@ from typing import ClassVar
 from needsrl.agents.config import AgentConfig
 from needsrl.configs import check, check_finite
 from needsrl.env.vector import MAX_WORLDS_PER_PROCESS
-from needsrl.policies import POLICIES
+from needsrl.policies import POLICIES, TARGET_POLICIES
 from needsrl.world.config import TARGET, UAV, UGV, EnvConfig
 
 MAX_TRAIN_WORLDS = MAX_WORLDS_PER_PROCESS - 10
@@ -198,9 +198,9 @@ class TrainConfig:
             self.select_episodes,
         )
         check(
-            self.select_target in POLICIES and self.select_target != "greedy_pursuit",
+            self.select_target in TARGET_POLICIES,
             "select_target",
-            f"a scripted target policy, one of {sorted(set(POLICIES) - {'greedy_pursuit'})}",
+            f"a scripted target policy, one of {TARGET_POLICIES}",
             self.select_target,
         )
         check(

@@ -76,16 +76,15 @@ def forward_sequences(
     """
     length, b = seq.actions.shape[:2]
     features, prediction = net.encode_sequence(seq.obs, seq.init_states, seq.starts)
-    flat = {
-        k: v.reshape(length * b, *v.shape[2:])
-        for k in ("own_needs", "comm")
-        if (v := seq.obs.get(k)) is not None
-    }
-    link = flat["comm"][:, :1] if "comm" in flat else torch.zeros(length * b, 1)
+    own_shares = seq.obs["own_needs"][..., 3:6].reshape(length * b, 3)
+    if "comm" in seq.obs:
+        link = seq.obs["comm"][..., :1].reshape(length * b, 1)
+    else:  # the target has no link
+        link = torch.zeros(length * b, 1)
     dist, value, aligned = net.decide(
         features,
         prediction,
-        flat["own_needs"][:, 3:6],
+        own_shares,
         seq.mate_predictions.reshape(length * b, 3),
         link,
     )

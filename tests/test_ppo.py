@@ -359,6 +359,7 @@ def test_recurrent_path_solves_a_memory_task(tmp_path):
         torch_threads=1,
         seed=1,
         sparring_fraction=0.0,  # no tracking world to spar in
+        target_sparring_fraction=0.0,
     )
     trainer = Trainer(cfg, tmp_path, env=CueEnv(16))
     history = trainer.run(progress=False)
@@ -372,7 +373,9 @@ def test_sparring_worlds_train_the_team_but_not_the_target(tmp_path):
     assert TrainConfig().sparring_worlds == 8  # a quarter of 32
     assert TrainConfig(target="evasive").sparring_worlds == 0
     assert TrainConfig(num_envs=1).sparring_worlds == 0  # the target keeps a world
-    trainer = Trainer(small(num_envs=4, sparring_fraction=0.5), tmp_path)
+    trainer = Trainer(
+        small(num_envs=4, sparring_fraction=0.5, target_sparring_fraction=0), tmp_path
+    )
     stats = trainer.collect()
     assert list(trainer.sparring) == [2, 3]
     assert trainer.buffers["uav_0"].rewards.shape[1] == 4

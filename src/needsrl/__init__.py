@@ -10,7 +10,7 @@ from needsrl.env.vector import VectorTrackingEnv
 from needsrl.policies import Policy
 from needsrl.world.config import ROBOTS, TARGET, TEAM, UAV, UGV, EnvConfig, RobotConfig
 
-__version__ = "0.2.0"
+__version__ = "0.3.0"
 
 
 def make_env(

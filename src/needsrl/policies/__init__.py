@@ -12,6 +12,7 @@ on a diagonal (the action box is scaled per axis).
 from needsrl.policies.scripted import (
     POLICIES,
     TARGET_POLICIES,
+    TEAM_POLICIES,
     Evasive,
     GreedyPursuit,
     Policy,
@@ -24,6 +25,7 @@ from needsrl.policies.scripted import (
 __all__ = [
     "POLICIES",
     "TARGET_POLICIES",
+    "TEAM_POLICIES",
     "Evasive",
     "GreedyPursuit",
     "Policy",

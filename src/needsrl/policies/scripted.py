@@ -262,6 +262,8 @@ POLICIES: dict[str, Callable[[], Policy]] = {
 """Scripted policies by name; each entry builds a fresh policy."""
 TARGET_POLICIES = tuple(sorted(set(POLICIES) - {"greedy_pursuit"}))
 """The names of the scripted policies that can drive the target."""
+TEAM_POLICIES = ("greedy_pursuit", "random_walk")
+"""The names of the scripted policies that can drive UAV and UGV."""
 
 
 def make_policy(policy: str | Policy | type, fresh: bool = False) -> Policy:

@@ -8,7 +8,7 @@ from typing import ClassVar
 from needsrl.agents.config import AgentConfig
 from needsrl.configs import check, check_finite
 from needsrl.env.vector import MAX_WORLDS_PER_PROCESS
-from needsrl.policies import POLICIES, TARGET_POLICIES
+from needsrl.policies import POLICIES, TARGET_POLICIES, TEAM_POLICIES
 from needsrl.world.config import TARGET, UAV, UGV, EnvConfig
 
 MAX_TRAIN_WORLDS = MAX_WORLDS_PER_PROCESS - 10
@@ -38,6 +38,10 @@ class TrainConfig:
     """With target learn: the fraction of worlds where the scripted sparring_policy drives the target instead (at least one world is left to the learning target); the team trains in all worlds, the target only in its own. Blind to the UAV overhead, the learning target stays passive for long, and a team that only meets it never learns to pursue (BENCHMARKS.md); 0 is pure self-play."""
     sparring_policy: str = "evasive"
     """The scripted target of the sparring worlds (a policy name)."""
+    target_sparring_fraction: float = 0.25
+    """With target learn: the fraction of worlds where the scripted target_sparring_policy drives UAV and UGV instead (the mirror of sparring_fraction); the target trains in them, the team does not. Against a learning team alone the target meets no pursuit worth evading early on and learns none (BENCHMARKS.md); 0 turns them off (pure self-play needs both fractions 0)."""
+    target_sparring_policy: str = "greedy_pursuit"
+    """The scripted team of the target's sparring worlds (a team policy name)."""
     seed: int = 0
     """Seed of networks, action sampling and the training worlds (world i gets seed + i)."""
     num_envs: int = 32
@@ -147,6 +151,25 @@ class TrainConfig:
             "0 <= fraction < 1 (the learning target needs worlds of its own)",
             self.sparring_fraction,
         )
+        check(
+            self.target_sparring_policy in TEAM_POLICIES,
+            "target_sparring_policy",
+            f"a scripted team policy, one of {TEAM_POLICIES}",
+            self.target_sparring_policy,
+        )
+        check(
+            0 <= self.target_sparring_fraction < 1,
+            "target_sparring_fraction",
+            "0 <= fraction < 1 (the learning team needs worlds of its own)",
+            self.target_sparring_fraction,
+        )
+        check(
+            self.sparring_fraction + self.target_sparring_fraction <= 1,
+            "target_sparring_fraction",
+            f"at most 1 - sparring_fraction = {1 - self.sparring_fraction:g} (a world has "
+            "one scripted side at most)",
+            self.target_sparring_fraction,
+        )
         for f in (
             "num_envs",
             "rollout_steps",
@@ -223,6 +246,15 @@ class TrainConfig:
         if self.target != "learn":
             return 0
         return min(round(self.sparring_fraction * self.num_envs), self.num_envs - 1)
+
+    @property
+    def target_sparring_worlds(self) -> int:
+        """Worlds with the scripted sparring team: 0 unless the target learns; the team
+        keeps at least one world (and the sparring worlds above, which are its too)."""
+        if self.target != "learn":
+            return 0
+        n = self.num_envs
+        return min(round(self.target_sparring_fraction * n), n - max(self.sparring_worlds, 1))
 
     @property
     def env_steps_per_update(self) -> int:

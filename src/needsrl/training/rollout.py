@@ -8,7 +8,7 @@ import numpy as np
 import torch
 from gymnasium import spaces
 
-from needsrl.world.config import TARGET, TEAM
+from needsrl.world.config import TEAM
 
 
 @dataclass
@@ -86,21 +86,24 @@ def gae(
     return adv, adv + values
 
 
-class EpisodeStats:
-    """Returns and outcomes of the episodes that end during one rollout.
+KIND_SUFFIX = ("", "_scripted_team", "_sparring")
+"""Suffix of the ``charts/...`` metrics per world kind (the trainer's SELF_PLAY,
+SCRIPTED_TEAM and SCRIPTED_TARGET): self-play unsuffixed, then the target's sparring
+worlds (a scripted team against the learning target), then the team's (a scripted target)."""
 
-    ``learned [N]`` marks the worlds where the learning target plays; the others are
-    sparring worlds. The target's return counts its own worlds only.
+
+class EpisodeStats:
+    """Returns and outcomes of the episodes that end during one rollout, per world kind.
+
+    ``kinds [N]`` holds each world's kind (an index into :data:`KIND_SUFFIX`), so every
+    metric is logged per opponent: the team against the learning target and against the
+    scripted one, the learning target against the learning team and the scripted one.
     """
 
-    def __init__(self, agents: list[str], num_envs: int, learned: np.ndarray) -> None:
-        self.agents, self.learned = list(agents), learned
-        self.running = {a: np.zeros(num_envs) for a in self.agents}
-        self.returns: dict[str, list[float]] = {a: [] for a in self.agents}
-        self.success: list[float] = []
-        self.tracked: list[float] = []
-        self.sparring_team: list[float] = []
-        self.sparring_success: list[float] = []
+    def __init__(self, agents: list[str], kinds: np.ndarray) -> None:
+        self.agents, self.kinds = list(agents), np.asarray(kinds)
+        self.running = {a: np.zeros(len(kinds)) for a in self.agents}
+        self.ended: list[tuple[np.ndarray, dict[str, np.ndarray], np.ndarray, np.ndarray]] = []
 
     def add(self, rewards: dict[str, np.ndarray], infos: dict, done: np.ndarray) -> None:
         """One step's rewards ``[N]`` per agent; ``done [N]`` ends those worlds' episodes."""
@@ -108,30 +111,32 @@ class EpisodeStats:
             self.running[a] += rewards[a]
         if not done.any():
             return
-        own, sparring = done & self.learned, done & ~self.learned
-        team = sum((self.running[a] for a in self.agents if a in TEAM), np.zeros(len(done)))
-        for a in self.agents:
-            counted = own if a == TARGET else done
-            self.returns[a] += self.running[a][counted].tolist()
-            self.running[a][done] = 0.0
         final = infos["final_info"][self.agents[0]]
-        self.success += final["success"][own].tolist()
-        self.tracked += final["tracked_fraction"][own].tolist()
-        self.sparring_team += team[sparring].tolist()
-        self.sparring_success += final["success"][sparring].tolist()
+        returns = {a: self.running[a][done].copy() for a in self.agents}
+        self.ended.append(
+            (self.kinds[done], returns, final["success"][done], final["tracked_fraction"][done])
+        )
+        for a in self.agents:
+            self.running[a][done] = 0.0
 
     def summary(self) -> dict[str, float]:
-        """``charts/...`` means of the episodes that ended (empty when none did)."""
+        """``charts/...`` means of the episodes that ended, per world kind (none: empty)."""
+        if not self.ended:
+            return {}
+        kinds = np.concatenate([e[0] for e in self.ended])
+        success = np.concatenate([e[2] for e in self.ended])
+        tracked = np.concatenate([e[3] for e in self.ended])
+        returns = {a: np.concatenate([e[1][a] for e in self.ended]) for a in self.agents}
+        team = [a for a in self.agents if a in TEAM]
         out: dict[str, float] = {}
-        if self.success:
-            out["charts/success_rate"] = float(np.mean(self.success))
-            out["charts/tracked_fraction"] = float(np.mean(self.tracked))
-            out["charts/episodes"] = len(self.success)
-            for a, r in self.returns.items():
-                out[f"charts/return_{a}"] = float(np.mean(r))
-            team = [a for a in self.agents if a in TEAM]
-            out["charts/team_return"] = float(sum(np.mean(self.returns[a]) for a in team))
-        if self.sparring_success:
-            out["charts/success_rate_sparring"] = float(np.mean(self.sparring_success))
-            out["charts/team_return_sparring"] = float(np.mean(self.sparring_team))
+        for kind, suffix in enumerate(KIND_SUFFIX):
+            mask = kinds == kind
+            if not mask.any():
+                continue
+            out[f"charts/success_rate{suffix}"] = float(success[mask].mean())
+            out[f"charts/tracked_fraction{suffix}"] = float(tracked[mask].mean())
+            out[f"charts/episodes{suffix}"] = int(mask.sum())
+            out[f"charts/team_return{suffix}"] = float(sum(returns[a][mask].mean() for a in team))
+            for a in self.agents:
+                out[f"charts/return_{a}{suffix}"] = float(returns[a][mask].mean())
         return out

@@ -35,12 +35,21 @@ from needsrl.training.ppo import ppo_update, sequence_orders
 from needsrl.training.rollout import EpisodeStats, RobotRollout, gae
 from needsrl.world.config import TARGET, TEAM
 
+SELF_PLAY, SCRIPTED_TEAM, SCRIPTED_TARGET = 0, 1, 2
+"""World kinds (``Trainer.kinds``): both sides learn; a scripted team (the target's
+sparring, ``target_sparring_fraction``); a scripted target (the team's, ``sparring_fraction``)."""
+
 SELECT_SEED = 2_000_000
 """First seed of the validation worlds that pick best.pt: neither the training seeds
 (``seed`` on) nor the evaluation seeds (``EVAL_SEED`` = 1,000,000 on)."""
 
 Obs = dict[str, dict[str, torch.Tensor]]
 """Per agent, each observation key as a tensor ``[N, ...]``."""
+
+
+def _columns(mask: np.ndarray) -> np.ndarray | slice:
+    """A robot's columns of the ``[T, N]`` rollout: its worlds, or all of them as a slice."""
+    return slice(None) if mask.all() else np.flatnonzero(mask)
 
 
 class Trainer:
@@ -94,21 +103,31 @@ class Trainer:
             )
             for a in self.trained
         }
-        # Sparring worlds: a scripted target plays there; the target's PPO never sees them.
-        if cfg.sparring_worlds and not hasattr(self.env, "world_state"):
+        # World kinds: self-play first, then the target's sparring worlds (a scripted team
+        # drives UAV and UGV), then the team's (a scripted target). A side's PPO learns
+        # from the worlds where its networks play, and never sees the others' data.
+        s_team, s_target = cfg.sparring_worlds, cfg.target_sparring_worlds
+        if (s_team or s_target) and not hasattr(self.env, "world_state"):
             raise InputError(
-                "sparring_fraction: a scripted sparring target needs the tracking world's "
-                "state; set it to 0 for this env"
+                "sparring_fraction / target_sparring_fraction: a scripted sparring side needs "
+                "the tracking world's state; set both to 0 for this env"
             )
-        self.sparring = np.arange(n - cfg.sparring_worlds, n)
-        self.sparring_policies = [make_policy(cfg.sparring_policy) for _ in self.sparring]
-        self.learned = np.ones(n, bool)  # [N]: worlds where the network drives the target
-        self.learned[self.sparring] = False
-        # The worlds each robot learns from: the target its own, the team all of them.
-        own = np.flatnonzero(self.learned)
-        self.columns = {
-            a: own if a == TARGET and len(self.sparring) else slice(None) for a in names
-        }
+        self.sparring = np.arange(n - s_team, n)
+        self.target_sparring = np.arange(n - s_team - s_target, n - s_team)
+        # (world, {agent: policy}): the scripted side of every sparring world.
+        self.scripted = [
+            (int(b), {TARGET: make_policy(cfg.sparring_policy)}) for b in self.sparring
+        ]
+        self.scripted += [
+            (int(b), {a: make_policy(cfg.target_sparring_policy) for a in TEAM})
+            for b in self.target_sparring
+        ]
+        self.kinds = np.full(n, SELF_PLAY, np.int8)  # [N]: who plays in each world
+        self.kinds[self.target_sparring] = SCRIPTED_TEAM
+        self.kinds[self.sparring] = SCRIPTED_TARGET
+        self.learned = self.kinds != SCRIPTED_TARGET  # [N]: the network drives the target
+        team_plays = self.kinds != SCRIPTED_TEAM
+        self.columns = {a: _columns(self.learned if a == TARGET else team_plays) for a in names}
         self.generator = torch.Generator().manual_seed(cfg.seed)
         workers = min(self.threads, len(self.trained)) if cfg.parallel_updates else 1
         self.pool = ThreadPoolExecutor(workers, "needsrl-ppo") if workers > 1 else None
@@ -126,7 +145,7 @@ class Trainer:
         self.logger.truncate(self.update)
         self.states = self.agents.initial_states(n)
         self.starts = torch.ones(n)  # [N]: 1 where the observation starts an episode
-        width = {a: len(own) if a == TARGET else n for a in self.trained}
+        width = {a: len(np.arange(n)[self.columns[a]]) for a in self.trained}
         self.buffers = {
             a: RobotRollout.allocate(
                 spaces[a],
@@ -215,18 +234,20 @@ class Trainer:
             return self.agents.act(obs, self.states, self.starts)
 
     def _env_actions(self, dec: dict[str, Decision], t: int) -> dict[str, np.ndarray]:
-        """Per agent ``[N, 2]``: the networks' actions, the target's sparring worlds' rows
-        replaced by their scripted policy (seeded by the run's seed, world and step)."""
+        """Per agent ``[N, 2]``: the networks' actions, with the rows of the scripted side
+        of each sparring world replaced by its policy (seeded by the run's seed, world and
+        step, so a run is deterministic under its seed)."""
         actions = {a: d.action.numpy() for a, d in dec.items()}
-        if not len(self.sparring):
+        if not self.scripted:
             return actions
-        target = actions[TARGET].copy()
-        for b, policy in zip(self.sparring, self.sparring_policies, strict=True):
-            if self.starts[b]:
-                rng = np.random.default_rng([self.cfg.seed, int(b), self.env_steps + t])
-                reset_policy(policy, rng)
-            target[b] = policy(self.env.world_state(int(b)), TARGET)
-        actions[TARGET] = target
+        actions = {a: v.copy() for a, v in actions.items()}
+        for b, policies in self.scripted:
+            state = self.env.world_state(b)
+            for k, (a, policy) in enumerate(policies.items()):
+                if self.starts[b]:
+                    seed = [self.cfg.seed, b, self.env_steps + t]
+                    reset_policy(policy, np.random.default_rng(seed + ([k] if k else [])))
+                actions[a][b] = policy(state, a)
         return actions
 
     def _rewards(
@@ -275,7 +296,7 @@ class Trainer:
         """Fill every trained robot's buffer ``[T, N_robot, ...]``; returns episode
         statistics and timings."""
         names = self.agents.agents
-        stats = EpisodeStats(names, self.cfg.num_envs, self.learned)
+        stats = EpisodeStats(names, self.kinds)
         t_env = t_inf = t_spar = 0.0
         for t in range(self.cfg.rollout_steps):
             t0 = time.perf_counter()

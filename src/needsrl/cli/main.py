@@ -111,20 +111,37 @@ def cmd_train(args: argparse.Namespace) -> int:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    from needsrl.experiments.evaluate import evaluate_run
+    from needsrl.experiments.evaluate import evaluate_run, evaluate_scripted
 
-    results = [
-        evaluate_run(
-            args.run,
-            args.episodes,
-            args.target,
-            sampled=mode == "sampled",
-            checkpoint=args.checkpoint,
-            fix_own=args.fix_own,
-            fix_others=args.fix_others,
-        )
-        for mode in (["mean", "sampled"] if args.actions == "both" else [args.actions])
-    ]
+    overrides = parse_cli_overrides(args.env or [])
+    if args.run is None:  # scripted against scripted: the baselines
+        if args.team == "self" or args.target == "self":
+            raise InputError(
+                "run: required unless both --team and --target name scripted policies "
+                "(e.g. --team greedy_pursuit --target evasive)"
+            )
+        if args.fix_own or args.fix_others or args.checkpoint != "last":
+            raise InputError("--fix-own, --fix-others and --checkpoint: allowed only with a run")
+        config = apply_overrides(EnvConfig(), overrides) if overrides else EnvConfig()
+        results = [evaluate_scripted(args.team, args.target, args.episodes, config)]
+        for r in results:
+            r.update(run="scripted", checkpoint="-", update="-", actions="scripted")
+            r.update(fix_own=None, fix_others=None, env_overrides=overrides)
+    else:
+        results = [
+            evaluate_run(
+                args.run,
+                args.episodes,
+                args.target,
+                sampled=mode == "sampled",
+                checkpoint=args.checkpoint,
+                fix_own=args.fix_own,
+                fix_others=args.fix_others,
+                team=args.team,
+                env_overrides=overrides,
+            )
+            for mode in (["mean", "sampled"] if args.actions == "both" else [args.actions])
+        ]
     if args.json:
         print(json.dumps(results if len(results) > 1 else results[0], indent=2))
     else:
@@ -132,11 +149,13 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
             fixed = "".join(
                 f", {k.replace('_', ' ')} {v}" for k in ("fix_own", "fix_others") if (v := r[k])
             )
+            world = "".join(f" {k}={v}" for k, v in r["env_overrides"].items())
             print(
-                f"{r['run']} ({r['checkpoint']}: update {r['update']}) vs {r['target']} "
-                f"({r['actions']} actions{fixed}, {r['episodes']} episodes): "
-                f"success {r['success_rate']:.2f}, tracked {r['tracked_fraction']:.3f}, "
-                f"team return {r['team_return']:.1f}"
+                f"{r['run']} ({r['checkpoint']}: update {r['update']}): team {r['team']} vs "
+                f"target {r['target']} ({r['actions']} actions{fixed}, {r['episodes']} "
+                f"episodes{', world' + world if world else ''}): success "
+                f"{r['success_rate']:.2f}, tracked {r['tracked_fraction']:.3f}, team return "
+                f"{r['team_return']:.1f}"
             )
     return 0
 
@@ -198,8 +217,24 @@ def build_parser() -> argparse.ArgumentParser:
     )
     t.set_defaults(func=cmd_train)
 
-    e = sub.add_parser("evaluate", help="success rate of a trained team over 100-step episodes")
-    e.add_argument("run", type=Path, help="run folder")
+    e = sub.add_parser(
+        "evaluate", help="success rate of a trained team (or target) over 100-step episodes"
+    )
+    e.add_argument(
+        "run", type=Path, nargs="?", help="run folder (omit for a scripted team vs target)"
+    )
+    e.add_argument(
+        "--team",
+        default="self",
+        help="self (the run's team) or a scripted team (greedy_pursuit, random_walk, random, "
+        "static) against the run's trained target",
+    )
+    e.add_argument(
+        "--env",
+        nargs="+",
+        metavar="key=value",
+        help="world overrides for this evaluation only, e.g. n_obstacles=28 arena_size=60",
+    )
     e.add_argument("--episodes", type=_positive, default=100)
     e.add_argument("--target", default="self", help="self (the run's target) or a scripted policy")
     e.add_argument("--actions", choices=["mean", "sampled", "both"], default="both")

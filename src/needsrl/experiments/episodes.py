@@ -46,7 +46,8 @@ class NetworkActor:
         self.names: list[str] = []
 
     def reset(self, env: VectorTrackingEnv, seed: int) -> None:
-        self.names = list(env.possible_agents)
+        # The env's agents that have a network here (JointActor gives the rest to others).
+        self.names = [a for a in env.possible_agents if a in self.agents.networks]
         self.states = self.agents.initial_states(env.num_envs)
         self.starts = torch.ones(env.num_envs)
         if self.sampled:
@@ -89,6 +90,24 @@ class ScriptedTeam:
             return {a: np.zeros((n, 2)) for a in TEAM}
         states = [self.env.world_state(b) for b in range(n)]
         return {a: np.stack([self.policies[b, a](states[b], a) for b in range(n)]) for a in TEAM}
+
+
+class JointActor:
+    """Several actors side by side, each choosing for its own agents (e.g. a scripted team
+    against a trained target network)."""
+
+    def __init__(self, *actors: Actor) -> None:
+        self.actors = actors
+
+    def reset(self, env: VectorTrackingEnv, seed: int) -> None:
+        for actor in self.actors:
+            actor.reset(env, seed)
+
+    def __call__(self, obs: dict[str, dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
+        out: dict[str, np.ndarray] = {}
+        for actor in self.actors:
+            out.update(actor(obs))
+        return out
 
 
 @dataclass

@@ -15,18 +15,21 @@ import torch
 
 from needsrl.agents.networks import FixedNeeds
 from needsrl.agents.runtime import NeedsAgents
-from needsrl.configs import InputError, load_yaml, to_dict
+from needsrl.configs import InputError, apply_overrides, load_yaml, to_dict
 from needsrl.env.core import acting_robots
 from needsrl.env.spaces import observation_spaces
 from needsrl.env.vector import VectorTrackingEnv
-from needsrl.experiments.episodes import NetworkActor, ScriptedTeam, play_episodes
-from needsrl.policies import TARGET_POLICIES
+from needsrl.experiments.episodes import JointActor, NetworkActor, ScriptedTeam, play_episodes
+from needsrl.policies import TARGET_POLICIES, TEAM_POLICIES
 from needsrl.training.checkpoint import check_belongs, load_checkpoint, load_network
 from needsrl.training.config import RESUMABLE, TrainConfig
-from needsrl.world.config import TEAM, EnvConfig
+from needsrl.world.config import TARGET, TEAM, EnvConfig
 
 EVAL_SEED = 1_000_000
 """First seed of the evaluation worlds."""
+
+SCRIPTED_TEAMS = (*TEAM_POLICIES, "random", "static")
+"""Scripted teams of the evaluations: the team policies, uniform random actions, zeros."""
 
 CHECKPOINTS = {"last": "checkpoint.pt", "best": "best.pt"}
 """A run's checkpoints by name: the latest, and the networks that scored best on the
@@ -105,6 +108,31 @@ def load_agents(
     return out
 
 
+def evaluation_env(
+    cfg: TrainConfig, overrides: dict[str, Any] | None, agents: list[str]
+) -> EnvConfig:
+    """The run's world with ``overrides`` (``--env k=v``) for this evaluation only, refused
+    when they change what a network of ``agents`` reads (its observation space)."""
+    if not overrides:
+        return cfg.env
+    try:
+        env = apply_overrides(cfg.env, overrides)
+    except InputError as err:
+        raise InputError(f"--env {err}") from None
+    before, after = observation_spaces(cfg.env, agents), observation_spaces(env, agents)
+    for a in agents:
+        for key, space in before[a].spaces.items():
+            new = after[a][key]
+            if (new.shape, new.dtype) != (space.shape, space.dtype):  # bounds may change
+                raise InputError(
+                    f"--env {' '.join(f'{k}={v}' for k, v in overrides.items())}: changes "
+                    f"{a}'s observation {key!r} from {space.shape} to {new.shape}, "
+                    "which the trained network cannot read; allowed: overrides of the world "
+                    "that keep every observation's shape (layouts, speeds, spawns, scenario)"
+                )
+    return env
+
+
 def evaluate_run(
     run: str | Path,
     episodes: int = 100,
@@ -115,33 +143,63 @@ def evaluate_run(
     checkpoint: str = "last",
     fix_own: str | Sequence[float] | None = None,
     fix_others: str | Sequence[float] | None = None,
+    team: str = "self",
+    env_overrides: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """Evaluate a run's team. ``target``: ``self`` (the run's own target: its trained
-    network, or the scripted policy it trained against) or a scripted policy name.
+    """Evaluate a run's team, or its target. ``target``: ``self`` (the run's own target:
+    its trained network, or the scripted policy it trained against) or a scripted policy
+    name. ``team``: ``self`` (the run's trained team) or a scripted team
+    (:data:`SCRIPTED_TEAMS`), which plays the run's trained target: its evasion as a number.
     ``sampled`` draws actions from the policies; otherwise the Gaussian means are used.
     ``checkpoint``: ``last`` or ``best`` (:data:`CHECKPOINTS`). ``fix_own`` / ``fix_others``
-    (``"E,R,G"``) fix that share vector in the team's decision input (Fig. 3b / 3a)."""
+    (``"E,R,G"``) fix that share vector in the team's decision input (Fig. 3b / 3a).
+    ``env_overrides`` change the world for this evaluation only (unseen layouts, e.g.
+    ``{"n_obstacles": 28}``), as long as every observation keeps its shape."""
     if not isinstance(episodes, int) or isinstance(episodes, bool) or episodes < 1:
         raise InputError(f"episodes: got {episodes!r}; allowed: an integer >= 1")
+    allowed = ("self", *SCRIPTED_TEAMS)
+    if team not in allowed:
+        raise InputError(f"team: got {team!r}; allowed: one of {allowed}")
     cfg, ckpt = load_run(run, checkpoint)
     scripted = opponent(cfg, target)
     fixed = FixedNeeds(parse_shares("fix_own", fix_own), parse_shares("fix_others", fix_others))
-    agents = load_agents(cfg, ckpt, acting_robots(cfg.env, scripted), run, fixed)
+    if team != "self":
+        if scripted is not None:
+            raise InputError(
+                f"team: a scripted team ({team}) plays the run's trained target, but this "
+                f"evaluation's target is the scripted {scripted!r}; allowed: --target self "
+                "with a run whose target learned (or was frozen)"
+            )
+        if fixed.own is not None or fixed.others is not None:
+            raise InputError(
+                "fix_own / fix_others: they fix the trained team's inputs; "
+                "allowed only with --team self"
+            )
+    playing = acting_robots(cfg.env, scripted)
+    networks = [TARGET] if team != "self" else playing
+    env_cfg = evaluation_env(cfg, env_overrides, networks)
+    agents = load_agents(cfg, ckpt, networks, run, fixed)
+    actor = NetworkActor(agents, sampled)
+    if team != "self":
+        actor = JointActor(ScriptedTeam(team), actor)
     env = VectorTrackingEnv(
-        cfg.env, min(num_envs, episodes), target_policy=scripted, autoreset=False
+        env_cfg, min(num_envs, episodes), target_policy=scripted, autoreset=False
     )
     try:
-        log = play_episodes(env, episodes, NetworkActor(agents, sampled), seed)
+        log = play_episodes(env, episodes, actor, seed)
     finally:
         env.close()
     return {
         "run": str(run),
         "checkpoint": checkpoint,
         "update": ckpt["counters"]["update"],
+        "env_steps": ckpt["counters"]["env_steps"],
+        "team": "self (trained team)" if team == "self" else team,
         "target": scripted or "self (trained target)",
         "actions": "sampled" if sampled else "mean",
         "fix_own": _shares_list(fixed.own),
         "fix_others": _shares_list(fixed.others),
+        "env_overrides": dict(env_overrides or {}),
         **log.summary(),
     }
 
@@ -156,6 +214,10 @@ def evaluate_scripted(
 ) -> dict[str, Any]:
     """Baselines on the evaluation worlds: a scripted team (a policy name, ``random``
     for uniform random actions, or ``static`` for zero actions) against a scripted target."""
+    if team not in SCRIPTED_TEAMS:
+        raise InputError(f"team: got {team!r}; allowed: one of {SCRIPTED_TEAMS}")
+    if target not in TARGET_POLICIES:
+        raise InputError(f"target: got {target!r}; allowed: one of {TARGET_POLICIES}")
     env = VectorTrackingEnv(
         config or EnvConfig(), min(num_envs, episodes), target_policy=target, autoreset=False
     )
@@ -166,4 +228,4 @@ def evaluate_scripted(
     return {"team": team, "target": target, **log.summary()}
 
 
-__all__ = ["EVAL_SEED", "evaluate_run", "evaluate_scripted", "load_run"]
+__all__ = ["EVAL_SEED", "SCRIPTED_TEAMS", "evaluate_run", "evaluate_scripted", "load_run"]

@@ -1,0 +1,181 @@
+"""The contest: sparring worlds for the target, scores of the target, unseen worlds."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+from test_ppo import small
+
+from needsrl.cli.main import main
+from needsrl.configs import InputError
+from needsrl.env.vector import VectorTrackingEnv
+from needsrl.experiments.episodes import JointActor, NetworkActor, ScriptedTeam
+from needsrl.experiments.evaluate import evaluate_run, load_agents, load_run
+from needsrl.training.config import TrainConfig
+from needsrl.training.trainer import SCRIPTED_TARGET, SCRIPTED_TEAM, SELF_PLAY, Trainer
+
+TEAM = ("uav_0", "ugv_0")
+
+
+def test_world_kinds_and_the_columns_each_side_learns_from(tmp_path):
+    # 8 worlds: round(0.25 * 8) = 2 scripted-target worlds, round(0.25 * 8) = 2 scripted-team.
+    cfg = small(num_envs=8, sparring_fraction=0.25, target_sparring_fraction=0.25)
+    t = Trainer(cfg, tmp_path)
+    assert t.kinds.tolist() == [SELF_PLAY] * 4 + [SCRIPTED_TEAM] * 2 + [SCRIPTED_TARGET] * 2
+    assert t.buffers["uav_0"].rewards.shape[1] == 6  # self-play and the scripted target's
+    assert t.buffers["target_0"].rewards.shape[1] == 6  # self-play and the scripted team's
+    sent, scripted = [], []
+    real_step = t.env.step
+    for b, policies in t.scripted:
+        for a, policy in policies.items():
+
+            def recording(state, agent, policy=policy, b=b):
+                out = policy(state, agent)
+                scripted.append((len(sent), b, agent, out.copy()))
+                return out
+
+            policies[a] = recording
+
+    def recording_step(actions):
+        sent.append({a: np.array(v) for a, v in actions.items()})
+        return real_step(actions)
+
+    t.env.step = recording_step
+    stats = t.collect()
+    t.close()
+    assert {b for _, b, a, _ in scripted if a in TEAM} == {4, 5}
+    assert {b for _, b, a, _ in scripted if a == "target_0"} == {6, 7}
+    for step, b, a, action in scripted:  # the env got the scripted side's action
+        np.testing.assert_array_equal(sent[step][a][b], action)
+    for suffix in ("", "_scripted_team", "_sparring"):
+        assert 0.0 <= stats[f"charts/success_rate{suffix}"] <= 1.0
+        assert np.isfinite(stats[f"charts/return_target_0{suffix}"])
+    assert stats["charts/episodes_scripted_team"] == 2 * 2  # 2 worlds, 2 episodes each
+
+
+def test_the_target_sparring_team_is_greedy_pursuit_by_default():
+    cfg = TrainConfig()
+    assert (cfg.sparring_worlds, cfg.target_sparring_worlds) == (8, 8)
+    assert TrainConfig(target="evasive").target_sparring_worlds == 0
+    assert TrainConfig(num_envs=1).target_sparring_worlds == 0  # the team keeps its world
+    both = TrainConfig(num_envs=2, sparring_fraction=0.5, target_sparring_fraction=0.5)
+    assert (both.sparring_worlds, both.target_sparring_worlds) == (1, 1)  # no self-play
+    assert cfg.target_sparring_policy == "greedy_pursuit"
+
+
+@pytest.mark.parametrize(
+    ("fields", "field"),
+    [
+        ({"target_sparring_fraction": 1.0}, "target_sparring_fraction"),
+        ({"sparring_fraction": 0.6, "target_sparring_fraction": 0.5}, "target_sparring_fraction"),
+        ({"target_sparring_policy": "evasive"}, "target_sparring_policy"),
+    ],
+)
+def test_bad_sparring_settings_are_refused_by_name(fields, field):
+    with pytest.raises(InputError, match=field):
+        TrainConfig(**fields)
+
+
+def test_a_run_with_both_kinds_of_sparring_is_deterministic(tmp_path):
+    cfg = small(num_envs=4, sparring_fraction=0.25, target_sparring_fraction=0.25)
+    runs = []
+    for k in range(2):
+        t = Trainer(cfg, tmp_path / str(k))
+        runs.append(t.train_update())
+        t.close()
+    keys = [k for k in runs[0] if k.startswith(("charts/return", "losses/"))]
+    assert any("scripted_team" in k for k in keys)
+    assert {k: runs[0][k] for k in keys} == {k: runs[1][k] for k in keys}
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("run")
+    t = Trainer(small(num_envs=2), out)
+    t.run(progress=False)
+    t.close()
+    return out
+
+
+def test_joint_actor_takes_each_agent_from_its_own_actor(tiny_run):
+    cfg, ckpt = load_run(tiny_run)
+    env = VectorTrackingEnv(cfg.env, 2, autoreset=False)
+    obs, _ = env.reset(seed=5)
+    target_net = NetworkActor(load_agents(cfg, ckpt, ["target_0"], tiny_run))
+    joint = JointActor(ScriptedTeam("greedy_pursuit"), target_net)
+    joint.reset(env, 5)
+    got = joint(obs)
+    alone_team, alone_target = (
+        ScriptedTeam("greedy_pursuit"),
+        NetworkActor(load_agents(cfg, ckpt, ["target_0"], tiny_run)),
+    )
+    alone_team.reset(env, 5)
+    alone_target.reset(env, 5)
+    want = {**alone_team(obs), **alone_target(obs)}
+    env.close()
+    assert sorted(got) == ["target_0", "uav_0", "ugv_0"]
+    for a in got:
+        np.testing.assert_allclose(got[a], want[a])
+    assert not np.allclose(got["uav_0"], 0)  # greedy pursuit moves
+
+
+def test_the_trained_target_is_scored_against_a_scripted_team(tiny_run):
+    greedy = evaluate_run(tiny_run, episodes=2, num_envs=2, team="greedy_pursuit")
+    static = evaluate_run(tiny_run, episodes=2, num_envs=2, team="static")
+    assert greedy["team"] == "greedy_pursuit"
+    assert greedy["target"] == "self (trained target)"
+    assert "target_0" in greedy["returns"]
+    # The same target network against two teams: the team's side really changed.
+    assert greedy["team_return"] != pytest.approx(static["team_return"])
+    with pytest.raises(InputError, match="team: a scripted team"):
+        evaluate_run(tiny_run, episodes=1, team="greedy_pursuit", target="evasive")
+    with pytest.raises(InputError, match="team: got 'evasive'"):
+        evaluate_run(tiny_run, episodes=1, team="evasive")
+
+
+def test_env_overrides_change_the_world_for_the_evaluation_only(tiny_run, monkeypatch):
+    import needsrl.experiments.evaluate as ev
+
+    built = []
+    real = ev.VectorTrackingEnv
+
+    def recording(config, *args, **kwargs):
+        built.append(config)
+        return real(config, *args, **kwargs)
+
+    monkeypatch.setattr(ev, "VectorTrackingEnv", recording)
+    result = evaluate_run(tiny_run, episodes=1, env_overrides={"n_obstacles": 4, "arena_size": 30})
+    assert (built[-1].n_obstacles, built[-1].arena_size) == (4, 30.0)
+    assert result["env_overrides"] == {"n_obstacles": 4, "arena_size": 30}
+    assert load_run(tiny_run)[0].env.n_obstacles == 9  # the run itself is unchanged
+    with pytest.raises(InputError, match="changes uav_0's observation 'map'"):
+        evaluate_run(tiny_run, episodes=1, env_overrides={"uav.obs_range": 12.0})
+    with pytest.raises(InputError, match="--env n_obstacle: unknown field"):
+        evaluate_run(tiny_run, episodes=1, env_overrides={"n_obstacle": 4})
+
+
+def test_cli_scores_scripted_pairs_and_runs_on_other_worlds(tiny_run, capsys):
+    assert (
+        main(
+            [
+                "evaluate",
+                "--team",
+                "greedy_pursuit",
+                "--target",
+                "evasive",
+                "--episodes",
+                "2",
+                "--env",
+                "n_obstacles=4",
+            ]
+        )
+        == 0
+    )
+    out = capsys.readouterr().out
+    assert "team greedy_pursuit vs target evasive" in out and "n_obstacles=4" in out
+    assert main(["evaluate", str(tiny_run), "--episodes", "1", "--team", "greedy_pursuit"]) == 0
+    assert "team greedy_pursuit vs target self (trained target)" in capsys.readouterr().out
+    assert main(["evaluate", "--episodes", "1"]) == 2
+    assert "run: required" in capsys.readouterr().err
+    torch.set_num_threads(torch.get_num_threads())  # the CLI leaves the thread count as it was

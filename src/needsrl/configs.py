@@ -152,6 +152,23 @@ def _coerce(annotation: Any, value: Any, field: str) -> Any:
     return value
 
 
+def _preset(cls: type, key: str, value: Any) -> dict[str, Any]:
+    """The fields that ``cls.PRESETS`` sets when field ``key`` is given ``value`` ({} if none).
+
+    A value the table does not hold sets nothing: the config's own check then refuses it.
+    """
+    table = getattr(cls, "PRESETS", {}).get(key, {})
+    return dict(table[value]) if isinstance(value, str) and value in table else {}
+
+
+def _under_presets(cls: type, data: dict[str, Any]) -> dict[str, Any]:
+    """``data`` over the presets its preset fields name: given keys win over preset ones."""
+    for key in getattr(cls, "PRESETS", {}):
+        if key in data:
+            data = {**_preset(cls, key, data[key]), **data}
+    return data
+
+
 def from_dict(cls: type[C], data: dict[str, Any], prefix: str = "") -> C:
     """Build ``cls`` from a nested dict, rejecting unknown keys by name."""
     hints = typing.get_type_hints(cls)
@@ -165,6 +182,7 @@ def from_dict(cls: type[C], data: dict[str, Any], prefix: str = "") -> C:
         raise InputError(
             f"{prefix}{unknown[0]}: unknown field of {cls.__name__}; allowed: {sorted(names)}"
         )
+    data = _under_presets(cls, data)
     kwargs = {k: _coerce(hints[k], v, f"{prefix}{k}") for k, v in data.items()}
     try:
         return cls(**kwargs)
@@ -175,9 +193,22 @@ def from_dict(cls: type[C], data: dict[str, Any], prefix: str = "") -> C:
 
 
 def apply_overrides(config: C, overrides: dict[str, Any]) -> C:
-    """Return a copy of ``config`` with dotted keys (``"uav.max_speed"``) replaced."""
+    """Return a copy of ``config`` with dotted keys (``"uav.max_speed"``) replaced.
+
+    A key of a preset field (``scenario``, see ``EnvConfig.PRESETS``) first writes its
+    preset's fields into the config; every override of the call then applies on top.
+    """
     data = to_dict(config)
     renamed = getattr(type(config), "RENAMED_FIELDS", {})
+    for key, value in overrides.items():
+        *path, name = key.split(".")
+        node, sub = data, config
+        for part in path:  # a bad path sets no preset; the loop below names it
+            sub, node = getattr(sub, part, None), node.get(part)
+            if not isinstance(node, dict):
+                break
+        if isinstance(node, dict) and dataclasses.is_dataclass(sub):
+            node.update(_preset(type(sub), name, value))
     for key, value in overrides.items():
         node = data
         parts = key.split(".")

@@ -66,13 +66,23 @@ def cmd_bench(args: argparse.Namespace) -> int:
         print(run_learn_bench(minutes=args.minutes, out=args.out, env_steps=args.env_steps))
     else:
         from needsrl.bench.env_bench import machine
-        from needsrl.sensing.check import map_agreement
+        from needsrl.sensing.check import hidden_share, map_agreement
+        from needsrl.world.config import SCENARIOS
 
-        result = map_agreement(EnvConfig(), layouts=args.layouts, poses=args.poses, seed=args.seed)
         print(f"Machine: {machine()}")
-        print(f"Map cells compared with Bullet rayTestBatch: {result.pop('cells')}")
-        for robot, share in result.items():
-            print(f"- {robot}: {share:.4%} of cells agree")
+        for scenario in SCENARIOS:  # each with its preset (EnvConfig.preset)
+            config = EnvConfig.preset(scenario)
+            sample = {"layouts": args.layouts, "poses": args.poses, "seed": args.seed}
+            result = map_agreement(config, **sample)
+            hidden = hidden_share(config, **sample)
+            print(f"Scenario {scenario}:")
+            print(f"Map cells compared with Bullet rayTestBatch: {result.pop('cells')}")
+            for robot, share in result.items():
+                print(f"- {robot}: {share:.4%} of cells agree")
+            print(
+                f"- UAV view hidden: {hidden['cells']:.2%} of in-range cells, "
+                f"{hidden['free']:.2%} of in-range free cells"
+            )
     return 0
 
 

@@ -24,9 +24,10 @@ from needsrl.sensing.maps import (
     TEAM_ROBOT,
     one_hot,
     terrain_boxes,
+    terrain_heights,
 )
 from needsrl.world.config import ROBOTS, TARGET, TEAM, UAV, UGV, EnvConfig
-from needsrl.world.geometry import point_box_distance, segment_hits_box
+from needsrl.world.geometry import point_box_distance, segment_hits_box, sight_blocked
 from needsrl.world.layout import Layout, fixed_layout, random_layout, sample_free_point
 from needsrl.world.physics import BulletWorld
 from needsrl.world.state import WorldState
@@ -85,6 +86,7 @@ class TrackingCore:
         b = num_envs
         self.lo, self.hi = np.zeros((b, n_boxes, 2)), np.zeros((b, n_boxes, 2))
         self.box_codes = np.zeros((b, n_boxes), np.uint8)
+        self.heights = np.zeros((b, n_boxes))  # box tops, for the occluded UAV's sight
         self.hits = np.ones((b, 3, n_boxes), bool)
         self.pos = np.zeros((b, 3, 2))
         self.z = np.zeros((b, 3))
@@ -114,6 +116,7 @@ class TrackingCore:
             self.layouts[index] = layout
             lo, hi, codes = terrain_boxes(layout, self.pad)
             self.lo[index], self.hi[index], self.box_codes[index] = lo, hi, codes
+            self.heights[index] = terrain_heights(layout, cfg.wall_height)
             self.hits[index, 0] = np.append(layout.tall, [True] * 4)
         layout = self.layouts[index]
         self._spawn(index, layout, rng)
@@ -239,6 +242,16 @@ class TrackingCore:
             ok &= ~segment_hits_box(p, q, self.lo[:, :n], self.hi[:, :n]).any(-1)
         return ok
 
+    def _uav_sight_blocked(self) -> np.ndarray:
+        """``[B, 2]`` bool: a box blocks the line from the UAV's camera (x, y, flight_altitude)
+        to the centre (x, y, radius) of the target, the UGV (the occluded scenario)."""
+        cfg, b = self.config, self.num_envs
+        eyes = np.append(self.pos[:, [iA, iA]], np.full((b, 2, 1), cfg.flight_altitude), 2)
+        z = np.broadcast_to([[cfg.target.radius], [cfg.ugv.radius]], (b, 2, 1))
+        robots = np.append(self.pos[:, [iT, iG]], z, 2)
+        lo, hi, tops = self.lo[:, None], self.hi[:, None], self.heights[:, None]
+        return sight_blocked(eyes, robots, lo, hi, tops)
+
     def observe(self) -> Batch:
         """Observations, rewards and infos of the current state of every world."""
         cfg, p, h = self.config, self.pos, self.heading
@@ -248,6 +261,8 @@ class TrackingCore:
         to_target = np.hypot(d[..., 0], d[..., 1])  # [B, 2]
         team_d = np.hypot(*(p[:, iA] - p[:, iG]).T)  # [B]
         uav_sees = np.stack([to_target[:, 0], team_d], 1) <= cfg.uav.obs_range  # target, UGV
+        if cfg.occluded:
+            uav_sees &= ~self._uav_sight_blocked()
         ugv_sees_t = self._front_sees(iG, iT)
         target_sees_ugv = self._front_sees(iT, iG)
         in_view = np.stack([uav_sees[:, 0], ugv_sees_t], 1)
@@ -337,7 +352,7 @@ class TrackingCore:
         """One-hot maps ``[B, C, H, W]`` of ``agent``; ``near [B, M]`` boxes in its reach."""
         sensor, i = self.sensors[agent], ROBOTS.index(agent)
         p, h = self.pos[:, i], self.heading[:, i]
-        codes = sensor.terrain_batch(self.lo, self.hi, self.box_codes, near, p, h)
+        codes = sensor.terrain_batch(self.lo, self.hi, self.box_codes, near, p, h, self.heights)
         for j, channel, visible in seen:
             for b in np.flatnonzero(visible):
                 rc = sensor.cell_of(p[b], h[b], self.pos[b, j])

@@ -40,9 +40,14 @@ MATES = {UAV: UGV, UGV: UAV, TARGET: None}
 
 
 def make_sensors(config: EnvConfig) -> dict[str, MapSensor]:
-    """The semantic camera of each robot: the UAV looks down, the others ahead."""
+    """The semantic camera of each robot: the UAV looks down, the others ahead.
+
+    In the occluded scenario the UAV's camera sits at its flight altitude and a free cell
+    is sighted at a robot's centre height (the target's radius).
+    """
+    occlusion = (config.flight_altitude, config.target.radius) if config.occluded else None
     return {
-        UAV: MapSensor(config.uav, top_down=True),
+        UAV: MapSensor(config.uav, top_down=True, occlusion=occlusion),
         UGV: MapSensor(config.ugv, top_down=False),
         TARGET: MapSensor(config.target, top_down=False),
     }

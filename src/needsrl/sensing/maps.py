@@ -10,7 +10,12 @@ axis (row index grows forward, column index grows to the left).
 
 * UAV (``top_down``): a square of ``2h + 1`` cells centred on the UAV, world-aligned (the
   quadcopter keeps a fixed yaw, so its frame is the world frame shifted to it). Cells within
-  ``obs_range`` are seen from above; corners beyond it are *unknown*.
+  ``obs_range`` are seen from above; corners beyond it are *unknown*. In the ``occluded``
+  scenario a cell is also *unknown* when the 3-D segment from the camera (UAV x, y,
+  flight altitude) to the cell's sight point passes through an obstacle or wall box: the
+  point half a cell short of the cell's centre along the ray, at a robot's centre height
+  on free ground (seen when a robot standing there would be) and ``SIGHT_LIFT`` above an
+  obstacle's top, capped at the camera height (a tall block's side faces the camera).
 * UGV and target (``front_view``): ``h`` rows ahead of the robot by ``2h + 1`` columns, in
   the heading frame. A cell is seen when it lies within ``obs_range`` and the field of view,
   and the straight line from the robot to the cell is free of obstacles up to the cell's own
@@ -24,13 +29,15 @@ import math
 import numpy as np
 
 from needsrl.world.config import RobotConfig
-from needsrl.world.geometry import rotation, segment_hits_box
+from needsrl.world.geometry import rotation, segment_hits_box, sight_blocked
 from needsrl.world.layout import Layout
 
 FREE, LOW_OBSTACLE, TALL_OBSTACLE, TEAM_ROBOT, TARGET_ROBOT, UNKNOWN = range(6)
 CHANNELS = ("free", "low_obstacle", "tall_obstacle", "team_robot", "target", "unknown")
 N_CHANNELS = len(CHANNELS)
 _CHANNEL_IDS = np.arange(N_CHANNELS, dtype=np.uint8)[:, None, None]
+SIGHT_LIFT = 0.02
+"""Metres above an obstacle's top of its cells' sight point: the ray never grazes that top."""
 
 
 def terrain_boxes(layout: Layout, pad: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -50,11 +57,25 @@ def terrain_boxes(layout: Layout, pad: float) -> tuple[np.ndarray, np.ndarray, n
     return lo, hi, codes.astype(np.uint8)
 
 
-class MapSensor:
-    """The semantic camera of one robot; geometry precomputed once per robot config."""
+def terrain_heights(layout: Layout, wall_height: float) -> np.ndarray:
+    """``[M]`` heights of the boxes of :func:`terrain_boxes`, in its order (walls last)."""
+    return np.append(layout.obstacles[:, 3], [wall_height] * 4)
 
-    def __init__(self, robot: RobotConfig, top_down: bool) -> None:
+
+class MapSensor:
+    """The semantic camera of one robot; geometry precomputed once per robot config.
+
+    ``occlusion=(camera_z, ground_z)`` (top-down only) makes obstacles block the view from
+    a camera at height ``camera_z``; free cells are sighted at ``ground_z``.
+    """
+
+    def __init__(
+        self, robot: RobotConfig, top_down: bool, occlusion: tuple[float, float] | None = None
+    ) -> None:
+        if occlusion is not None and not top_down:
+            raise ValueError("occlusion: only a top-down sensor takes it")
         self.top_down = top_down
+        self.occlusion = occlusion
         self.obs_range, self.fov_deg = robot.obs_range, robot.fov_deg
         self.cell = robot.map_cell
         h = robot.map_half_cells
@@ -90,14 +111,17 @@ class MapSensor:
         box_codes: np.ndarray,
         position: np.ndarray,
         heading: float,
+        heights: np.ndarray | None = None,
     ) -> np.ndarray:
         """Category codes ``[H, W]`` (FREE/LOW/TALL/UNKNOWN) of one view, without robots.
 
-        ``lo, hi [M, 2]`` and ``box_codes [M]``: the terrain boxes (``terrain_boxes``).
+        ``lo, hi [M, 2]`` and ``box_codes [M]``: the terrain boxes (``terrain_boxes``);
+        ``heights [M]`` (``terrain_heights``): needed only with occlusion.
         """
         near = np.ones((1, len(lo)), bool)
+        tops = None if heights is None else heights[None]
         return self.terrain_batch(
-            lo[None], hi[None], box_codes[None], near, position[None], np.array([heading])
+            lo[None], hi[None], box_codes[None], near, position[None], np.array([heading]), tops
         )[0]
 
     def terrain_batch(
@@ -108,12 +132,14 @@ class MapSensor:
         near: np.ndarray,
         positions: np.ndarray,
         headings: np.ndarray,
+        heights: np.ndarray | None = None,
     ) -> np.ndarray:
         """Category codes ``[B, H, W]`` of ``B`` views, without robots.
 
         ``lo, hi [B, M, 2]``, ``box_codes [B, M]``: each world's terrain boxes; ``near
         [B, M]``: the boxes within ``self.reach`` of each robot (others cannot matter).
-        ``positions [B, 2]``, ``headings [B]``.
+        ``positions [B, 2]``, ``headings [B]``; ``heights [B, M]``: the boxes' heights,
+        needed only with occlusion.
         """
         b = len(positions)
         codes = np.repeat(self.template[None], b, axis=0)
@@ -131,7 +157,12 @@ class MapSensor:
         lo, hi, bc = lo[rows, order], hi[rows, order], box_codes[rows, order]  # [W, m, ...]
         pos = positions[worlds]
         if self.top_down:
-            codes[worlds] = self._top_down_codes(lo, hi, bc, pos)
+            tops = None
+            if self.occlusion is not None:
+                if heights is None:
+                    raise ValueError("heights: an occluded sensor needs the boxes' heights")
+                tops = heights[rows, order]
+            codes[worlds] = self._top_down_codes(lo, hi, bc, pos, tops)
             return codes
         c, s = np.cos(headings[worlds]), np.sin(headings[worlds])
         rot = np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)  # [W, 2, 2]
@@ -149,7 +180,12 @@ class MapSensor:
         return codes
 
     def _top_down_codes(
-        self, lo: np.ndarray, hi: np.ndarray, box_codes: np.ndarray, pos: np.ndarray
+        self,
+        lo: np.ndarray,
+        hi: np.ndarray,
+        box_codes: np.ndarray,
+        pos: np.ndarray,
+        tops: np.ndarray | None,
     ) -> np.ndarray:
         # The top-down grid is world-aligned, so the cells whose centres a box covers form an
         # index rectangle [r0, r1] x [c0, c1] (exact, no sampling).
@@ -162,8 +198,31 @@ class MapSensor:
         in_c = (idx >= first[..., 1, None]) & (idx <= last[..., 1, None])
         cover = in_r[..., :, None] & in_c[..., None, :]  # [W, m, n, n]
         codes = (cover * box_codes[..., None, None]).max(1).astype(np.uint8)
+        if tops is not None:
+            self._hide_occluded(codes, cover, lo, hi, tops, pos)
         codes[:, self.outside] = UNKNOWN
         return codes
+
+    def _hide_occluded(
+        self,
+        codes: np.ndarray,
+        cover: np.ndarray,
+        lo: np.ndarray,
+        hi: np.ndarray,
+        tops: np.ndarray,
+        pos: np.ndarray,
+    ) -> None:
+        """Mark in ``codes [W, n, n]`` the in-range cells the camera's line of sight misses."""
+        camera_z, ground_z = self.occlusion
+        w = len(pos)
+        # The highest box top over each cell's centre (0: free), for the in-range cells.
+        top = (cover * tops[..., None, None]).max(1).reshape(w, -1)[:, self.cell_index]
+        z = np.where(top > 0, np.minimum(top + SIGHT_LIFT, camera_z), ground_z)  # [W, K]
+        ends = np.concatenate([pos[:, None, :] + self.ray_ends, z[..., None]], -1)
+        eyes = np.broadcast_to(np.append(pos, np.full((w, 1), camera_z), 1)[:, None], ends.shape)
+        hidden = sight_blocked(eyes, ends, lo[:, None], hi[:, None], tops[:, None])  # [W, K]
+        flat = codes.reshape(w, -1)
+        flat[:, self.cell_index] = np.where(hidden, UNKNOWN, flat[:, self.cell_index])
 
     def cell_centres(self, position: np.ndarray, heading: float) -> np.ndarray:
         """World coordinates ``[H, W, 2]`` of every map cell's centre."""

@@ -4,16 +4,44 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any, ClassVar
 
 import numpy as np
 
-from needsrl.configs import InputError, check, check_finite, check_range
+from needsrl.configs import InputError, check, check_finite, check_range, from_dict
 
 UAV, UGV, TARGET = "uav_0", "ugv_0", "target_0"
 ROBOTS = (UAV, UGV, TARGET)
 TEAM = (UAV, UGV)
 TARGET_NEEDS = ("paper", "sensed")
 """How the target's relatedness need is computed (``EnvConfig.target_needs``)."""
+SCENARIOS = ("paper", "occluded")
+"""The UAV's sight model (``EnvConfig.scenario``)."""
+SCENARIO_PRESETS: dict[str, dict[str, Any]] = {
+    # The paper's mix (the EnvConfig defaults), so that selecting paper over an occluded
+    # config restores it: 16 blocks of side 1.5-4 m, half of them tall.
+    "paper": {"n_obstacles": 16, "obstacle_side": (1.5, 4.0), "tall_fraction": 0.5},
+    # A mix in which a target can hide from the UAV, chosen from geometry alone: the share
+    # of the free ground within the UAV's 10 m that its camera cannot see, averaged over
+    # random layouts and free UAV poses (sensing.check.hidden_share, needsrl bench maps):
+    # paper mix 15%, this mix 37% (in-range cells of any kind: 32% -> 52%).
+    "occluded": {
+        # 36 blocks on a 6 x 6 grid of 6.7 m cells: 18% of the arena covered on average
+        # (paper: 8%). The count is the main lever (25 blocks: 27%, 49: 48%); 36 is the
+        # middle of what fits (_check_obstacles admits up to 49 blocks of side 4 m in a
+        # 40 m arena) and leaves 3.9 m of a cell free on average, never less than the
+        # jittered grid's 1.6 m passage between neighbours.
+        "n_obstacles": 36,
+        # Three quarters tall: a block above the 3 m camera shadows the ground behind it
+        # to the edge of the view, whatever its height (so the 4-8 m range stays: taller
+        # adds nothing), while a low block of height h hides ground only up to
+        # 2.7 / (3 - h) times its far face's distance. Some low blocks stay, which the UAV
+        # can fly over and look down behind (36 blocks all tall: 40%, half tall: 34%).
+        "tall_fraction": 0.75,
+    },
+}
+"""Fields each scenario sets when it is selected through the config machinery (YAML, CLI
+overrides, ``make_env(scenario=...)``) or :meth:`EnvConfig.preset`; explicit values win."""
 
 
 @dataclass(frozen=True)
@@ -131,6 +159,8 @@ class EnvConfig:
     """The target's relatedness need N_R_T (Eq. 4): paper (from the team's true distances and views, so it tells the target where the unseen UAV is) or sensed (each pursuer's term from what the target's own camera sees, -1 for one it does not see)."""
     target_policy: str | None = None
     """Name of a scripted policy that drives the target inside the env; None: it is an agent."""
+    scenario: str = "paper"
+    """The UAV's sight: paper (every cell and robot within obs_range is seen) or occluded (line of sight from its camera at flight_altitude; obstacles and walls hide what lies behind them). Given in YAML, CLI overrides or make_env it also applies SCENARIO_PRESETS[scenario] under the explicit fields; EnvConfig(scenario=...) sets the sight only, EnvConfig.preset(name) the whole preset."""
     render_pixels_per_metre: float = 10.0
     """Scale of rgb_array frames."""
     uav: RobotConfig = field(default_factory=_uav)
@@ -139,6 +169,20 @@ class EnvConfig:
     """The ground robot R_G."""
     target: RobotConfig = field(default_factory=_target)
     """The target R_T."""
+
+    PRESETS: ClassVar[dict[str, dict[str, dict[str, Any]]]] = {"scenario": SCENARIO_PRESETS}
+    """Preset tables by field: ``configs.from_dict`` and ``apply_overrides`` put the preset
+    a given value names under the explicitly given fields."""
+
+    @classmethod
+    def preset(cls, name: str, **overrides: Any) -> EnvConfig:
+        """The scenario ``name`` with its whole preset; ``overrides`` (fields) win over it."""
+        return from_dict(cls, {**overrides, "scenario": name})
+
+    @property
+    def occluded(self) -> bool:
+        """Whether obstacles and walls block the UAV's sight (``scenario == "occluded"``)."""
+        return self.scenario == "occluded"
 
     def __post_init__(self) -> None:
         check_finite(self)
@@ -221,6 +265,7 @@ class EnvConfig:
                 f"None or one of {sorted(POLICIES)}",
                 self.target_policy,
             )
+        check(self.scenario in SCENARIOS, "scenario", f"one of {SCENARIOS}", self.scenario)
         check(
             self.render_pixels_per_metre > 0,
             "render_pixels_per_metre",

@@ -1,4 +1,7 @@
-"""Planar geometry of axis-aligned square obstacles, vectorised over points and obstacles."""
+"""Geometry of axis-aligned square obstacles, vectorised over points and obstacles.
+
+Planar except :func:`sight_blocked`, the 3-D line of sight of the occluded scenario.
+"""
 
 from __future__ import annotations
 
@@ -21,7 +24,7 @@ def wall_distance(points: np.ndarray, half: float) -> np.ndarray:
 
 
 def segment_hits_box(p0: np.ndarray, p1: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """Whether the segments ``p0 -> p1`` (``[..., 2]``) cross each box: ``[..., N]`` bool.
+    """Whether the segments ``p0 -> p1`` (``[..., D]``) cross each box: ``[..., N]`` bool.
 
     Slab test on the parametric segment ``p0 + t (p1 - p0)``, ``t`` in [0, 1].
     """
@@ -39,6 +42,21 @@ def segment_hits_box(p0: np.ndarray, p1: np.ndarray, lo: np.ndarray, hi: np.ndar
     enter = np.maximum(tmin.max(-1), 0.0)
     leave = np.minimum(tmax.min(-1), 1.0)
     return enter <= leave
+
+
+def sight_blocked(
+    eyes: np.ndarray, points: np.ndarray, lo: np.ndarray, hi: np.ndarray, heights: np.ndarray
+) -> np.ndarray:
+    """Whether each 3-D segment ``eyes -> points`` (``[..., 3]``) passes through any box:
+    ``[...]`` bool. One definition of sight shared by the UAV's map and its robot detection.
+
+    Boxes are ``[lo, hi]`` (``[..., M, 2]``) in x, y times ``[0, heights]`` (``[..., M]``)
+    in z, broadcast against ``eyes[..., None, :]``; the planar slab test of
+    :func:`segment_hits_box` works in any dimension, so this is that test in 3-D.
+    """
+    lo3 = np.concatenate([lo, np.zeros_like(heights)[..., None]], -1)
+    hi3 = np.concatenate([hi, heights[..., None]], -1)
+    return segment_hits_box(eyes, points, lo3, hi3).any(-1)
 
 
 def rotation(heading: float) -> np.ndarray:

@@ -26,22 +26,28 @@ def wall_distance(points: np.ndarray, half: float) -> np.ndarray:
 def segment_hits_box(p0: np.ndarray, p1: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     """Whether the segments ``p0 -> p1`` (``[..., D]``) cross each box: ``[..., N]`` bool.
 
-    Slab test on the parametric segment ``p0 + t (p1 - p0)``, ``t`` in [0, 1].
+    Slab test on the parametric segment ``p0 + t (p1 - p0)``, ``t`` in [0, 1]. One axis at
+    a time on ``[..., N]`` arrays: a reduction over a trailing axis of 2 or 3 costs numpy
+    several times the arithmetic (the same operations, so the same answers).
     """
-    d = (p1 - p0)[..., None, :]
-    o = p0[..., None, :]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        inv = 1.0 / d
-        t0 = (lo - o) * inv
-        t1 = (hi - o) * inv
-    # A zero direction component: inside the slab for all t, or never.
-    parallel = d == 0
-    inside = (o >= lo) & (o <= hi)
-    tmin = np.where(parallel, np.where(inside, -np.inf, np.inf), np.minimum(t0, t1))
-    tmax = np.where(parallel, np.where(inside, np.inf, -np.inf), np.maximum(t0, t1))
-    enter = np.maximum(tmin.max(-1), 0.0)
-    leave = np.minimum(tmax.min(-1), 1.0)
-    return enter <= leave
+    d = p1 - p0
+    enter = leave = None
+    for k in range(d.shape[-1]):
+        dk, ok = d[..., k, None], p0[..., k, None]
+        lk, hk = lo[..., k], hi[..., k]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv = 1.0 / dk
+            t0 = (lk - ok) * inv
+            t1 = (hk - ok) * inv
+        tmin, tmax = np.minimum(t0, t1), np.maximum(t0, t1)
+        parallel = dk == 0
+        if parallel.any():  # a zero direction component: inside the slab for all t, or never
+            inside = (ok >= lk) & (ok <= hk)
+            tmin = np.where(parallel, np.where(inside, -np.inf, np.inf), tmin)
+            tmax = np.where(parallel, np.where(inside, np.inf, -np.inf), tmax)
+        enter = tmin if enter is None else np.maximum(enter, tmin)
+        leave = tmax if leave is None else np.minimum(leave, tmax)
+    return np.maximum(enter, 0.0) <= np.minimum(leave, 1.0)
 
 
 def sight_blocked(

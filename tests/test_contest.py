@@ -179,3 +179,18 @@ def test_cli_scores_scripted_pairs_and_runs_on_other_worlds(tiny_run, capsys):
     assert main(["evaluate", "--episodes", "1"]) == 2
     assert "run: required" in capsys.readouterr().err
     torch.set_num_threads(torch.get_num_threads())  # the CLI leaves the thread count as it was
+
+
+def test_bench_contest_scores_every_match_on_every_layout_family(tiny_run):
+    from needsrl.bench.contest_bench import LAYOUT_FAMILIES, run_contest_bench
+
+    table = run_contest_bench([tiny_run], episodes=1)
+    rows = [line for line in table.splitlines() if line.startswith(f"| {tiny_run.name} |")]
+    matches = {tuple(cell.strip() for cell in row.split("|")[2:4]) for row in rows}
+    assert ("team vs evasive", "training layouts") in matches
+    assert ("team vs to_destination", "training layouts") in matches
+    for family in LAYOUT_FAMILIES:
+        assert ("team vs evasive", family) in matches
+    assert ("greedy_pursuit team vs its target", "training layouts") in matches
+    numbers = [float(c) for row in rows[:-1] for c in row.split("|")[4:6]]
+    assert all(np.isfinite(numbers))

@@ -82,9 +82,8 @@ def latency(cfg: TrainConfig, repeats: int = 2000) -> dict[str, float]:
     return out
 
 
-def run_train_bench(updates: int = 8) -> str:
-    """Throughput of ``updates`` default-config updates after one warm-up update."""
-    cfg = TrainConfig()
+def _timed_updates(cfg: TrainConfig, updates: int) -> list[dict[str, float]]:
+    """The metrics of ``updates`` updates of ``cfg`` after one warm-up update."""
     out = Path(tempfile.mkdtemp(prefix="needsrl-bench-"))
     try:
         warm = apply_overrides(cfg, {"total_env_steps": cfg.env_steps_per_update * (updates + 1)})
@@ -93,11 +92,21 @@ def run_train_bench(updates: int = 8) -> str:
         trainer.close()
     finally:
         shutil.rmtree(out, ignore_errors=True)
+    return history
+
+
+def run_train_bench(updates: int = 8) -> str:
+    """Throughput of ``updates`` default-config updates after one warm-up update, beside
+    the previous default (no target sparring worlds, needsrl 0.2) in the same run."""
+    cfg = TrainConfig()
+    history = _timed_updates(cfg, updates)
+    before = _timed_updates(apply_overrides(cfg, {"target_sparring_fraction": 0.0}), updates)
     env_s = sum(h["perf/env_seconds"] for h in history)
     inf_s = sum(h["perf/inference_seconds"] for h in history)
     spar_s = sum(h["perf/sparring_seconds"] for h in history)
     upd_s = sum(h["perf/update_seconds"] for h in history)
     total = sum(cfg.env_steps_per_update / h["charts/SPS"] for h in history)
+    total_before = sum(cfg.env_steps_per_update / h["charts/SPS"] for h in before)
     steps = cfg.env_steps_per_update * len(history)
     robots = 3
     lat = latency(cfg)
@@ -111,7 +120,8 @@ def run_train_bench(updates: int = 8) -> str:
         f"Default config: {cfg.num_envs} worlds x {cfg.rollout_steps} steps per update, "
         f"{cfg.epochs} epochs x {cfg.minibatches} minibatches of {cfg.seq_len}-step sequences, "
         f"3 learning robots, {cfg.sparring_worlds} of the worlds sparring against "
-        f"{cfg.sparring_policy}, parallel_updates={cfg.parallel_updates}; "
+        f"{cfg.sparring_policy} and {cfg.target_sparring_worlds} against the "
+        f"{cfg.target_sparring_policy} team, parallel_updates={cfg.parallel_updates}; "
         f"{len(history)} updates after a warm-up.",
         "",
         "| | value |",
@@ -122,8 +132,12 @@ def run_train_bench(updates: int = 8) -> str:
         f"| **agent-steps/s** (robots x env-steps / s) | **{robots * steps / total:,.0f}** |",
         f"| time in the environment | {env_s / total:.0%} |",
         f"| time in inference (3 networks, batched) | {inf_s / total:.0%} |",
-        f"| time in the sparring worlds' scripted target ({cfg.sparring_worlds} worlds) | {spar_s / total:.0%} |",
+        f"| time in the sparring worlds' scripted sides ({cfg.sparring_worlds} + "
+        f"{cfg.target_sparring_worlds} worlds) | {spar_s / total:.0%} |",
         f"| time in PPO updates (3 robots) | {upd_s / total:.0%} |",
+        f"| agent-steps/s without target sparring worlds (the 0.2 default), same run | "
+        f"{robots * steps / total_before:,.0f} |",
+        f"| default / 0.2 default | {total_before / total:.2f} |",
         "",
         f"Machine-speed yardstick: {yardstick}.",
         "",
@@ -202,27 +216,28 @@ def run_learn_bench(
 
 
 def plot_curve(rows: list[dict], path: Path) -> Path:
-    """Training success rate (per target kind) and episode returns per update."""
+    """Training success rate and team return per update, per world kind (who plays whom)."""
     from matplotlib.figure import Figure
 
     steps = np.array([r["global_step"] for r in rows]) / 1e6
     fig = Figure(figsize=(9, 3.5))
     ax1, ax2 = fig.subplots(1, 2)
-    ax1.plot(steps, [r.get("charts/success_rate", np.nan) for r in rows], label="learning target")
-    if any("charts/success_rate_sparring" in r for r in rows):
-        sparring = [r.get("charts/success_rate_sparring", np.nan) for r in rows]
-        ax1.plot(steps, sparring, label="sparring (scripted) target")
+    kinds = {
+        "": "learning team vs learning target",
+        "_sparring": "learning team vs scripted target",
+        "_scripted_team": "scripted team vs learning target",
+    }
+    for suffix, label in kinds.items():
+        if any(f"charts/success_rate{suffix}" in r for r in rows):
+            for ax, key in ((ax1, "success_rate"), (ax2, "team_return")):
+                values = [r.get(f"charts/{key}{suffix}", np.nan) for r in rows]
+                ax.plot(steps, values, label=label, alpha=0.8)
     ax1.set(
         xlabel="env-steps (millions)", ylabel="success rate (training episodes)", ylim=(0, 1.05)
     )
-    ax1.legend()
-    ax2.plot(steps, [r.get("charts/team_return", np.nan) for r in rows], label="team, all worlds")
-    if any("charts/team_return_sparring" in r for r in rows):
-        sparring = [r.get("charts/team_return_sparring", np.nan) for r in rows]
-        ax2.plot(steps, sparring, label="team vs sparring target", alpha=0.7)
-    ax2.plot(steps, [r.get("charts/return_target_0", np.nan) for r in rows], label="target")
-    ax2.set(xlabel="env-steps (millions)", ylabel="episode return")
-    ax2.legend()
+    ax1.legend(fontsize=7)
+    ax2.set(xlabel="env-steps (millions)", ylabel="team return (training episodes)")
+    ax2.legend(fontsize=7)
     for ax in (ax1, ax2):
         ax.grid(alpha=0.3)
     fig.tight_layout()

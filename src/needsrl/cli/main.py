@@ -60,6 +60,12 @@ def cmd_bench(args: argparse.Namespace) -> int:
         from needsrl.bench.train_bench import run_train_bench
 
         print(run_train_bench(updates=args.updates))
+    elif args.what == "contest":
+        from needsrl.bench.contest_bench import run_contest_bench
+
+        if not args.runs:
+            raise InputError("--runs: required for bench contest (one or more run folders)")
+        print(run_contest_bench(args.runs, episodes=args.episodes))
     elif args.what == "learn":
         from needsrl.bench.train_bench import run_learn_bench
 
@@ -270,7 +276,9 @@ def build_parser() -> argparse.ArgumentParser:
     b = sub.add_parser(
         "bench", help="env speed, map/Bullet agreement, training speed, learning (BENCHMARKS.md)"
     )
-    b.add_argument("what", choices=["env", "maps", "train", "learn"])
+    b.add_argument("what", choices=["env", "maps", "train", "learn", "contest"])
+    b.add_argument("--runs", type=Path, nargs="+", help="run folders to score (contest)")
+    b.add_argument("--episodes", type=_positive, default=100, help="episodes per cell (contest)")
     b.add_argument("--updates", type=_positive, default=8, help="timed PPO updates (train)")
     b.add_argument("--minutes", type=float, default=30.0, help="training budget (learn)")
     b.add_argument(

@@ -169,8 +169,15 @@ def test_parallel_updates_are_deterministic_and_match_sequential_ones(tmp_path):
             assert par[k] == pytest.approx(v, rel=1e-3, abs=1e-5), k
 
 
-def test_resumed_run_matches_uninterrupted(tmp_path):
-    cfg = small(torch_threads=1, checkpoint_every=1)
+@pytest.mark.parametrize(
+    "sparring",
+    [{}, {"num_envs": 4, "sparring_fraction": 0.25, "target_sparring_fraction": 0.25}],
+    ids=["self-play", "both-sparring-kinds"],
+)
+def test_resumed_run_matches_uninterrupted(tmp_path, sparring):
+    # The scripted sides of sparring worlds keep per-episode state (cost fields): updates
+    # end on episode boundaries, so a resume restarts them exactly as the run did.
+    cfg = small(torch_threads=1, checkpoint_every=1, **sparring)
     full = Trainer(cfg, tmp_path / "full")
     full.run(progress=False)
     full.close()

@@ -194,3 +194,27 @@ def test_bench_contest_scores_every_match_on_every_layout_family(tiny_run):
     assert ("greedy_pursuit team vs its target", "training layouts") in matches
     numbers = [float(c) for row in rows[:-1] for c in row.split("|")[4:6]]
     assert all(np.isfinite(numbers))
+
+
+def test_the_privileged_target_reads_the_pursuers_offsets():
+    from pettingzoo.test import parallel_api_test
+
+    import needsrl
+
+    env = needsrl.make_env(target_knows_pursuers=True)
+    obs, _ = env.reset(seed=3)
+    plain = needsrl.make_env()
+    plain_obs, _ = plain.reset(seed=3)
+    vec = obs["target_0"]["vector"]
+    assert env.observation_space("target_0")["vector"].shape == (14,)
+    np.testing.assert_array_equal(vec[:10], plain_obs["target_0"]["vector"])
+    s = env.unwrapped.world_state() if hasattr(env, "unwrapped") else env.world_state()
+    t = s.positions["target_0"]
+    want = np.concatenate([s.positions["uav_0"] - t, s.positions["ugv_0"] - t]) / 15.0
+    np.testing.assert_allclose(vec[10:], np.clip(want, -1, 1), atol=1e-6)
+    for _ in range(30):
+        obs, *_ = env.step({a: env.action_space(a).sample() for a in env.agents})
+        assert env.observation_space("target_0").contains(obs["target_0"])
+    env.close()
+    plain.close()
+    parallel_api_test(needsrl.make_env(target_knows_pursuers=True), num_cycles=20)

@@ -304,6 +304,9 @@ class TrackingCore:
                     [target_sees_ugv, rel[:, 0], rel[:, 1], np.hypot(rel[:, 0], rel[:, 1])], 1
                 )
                 extra[:, 1:] /= cfg.goal_scale
+                if cfg.target_knows_pursuers:  # privileged: a bound on evasion, not the paper
+                    team = (p[:, :2] - p[:, iT : iT + 1]).reshape(-1, 4) / cfg.comm_range
+                    extra = np.concatenate([extra, np.clip(team, -1.0, 1.0)], 1)
             else:
                 sees = in_view[:, i].astype(np.float64)
                 # Where the target is: its exact offset (not the map cell's), zeros out of view.

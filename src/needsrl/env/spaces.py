@@ -24,6 +24,10 @@ TARGET_VECTOR = (
 )  # fmt: skip
 """Features of the target's ``"vector"``: as the team's, then whether it sees the UGV and
 its destination's offset in world axes (the action's frame) and distance, / ``goal_scale``."""
+PURSUERS_VECTOR = ("uav_dx", "uav_dy", "ugv_dx", "ugv_dy")
+"""Appended to the target's ``"vector"`` with ``EnvConfig.target_knows_pursuers`` (a
+privileged measuring tool): each team robot's offset from it in world axes / comm_range,
+clipped to [-1, 1]."""
 OWN_NEEDS = ("N_E", "N_R", "N_G", "share_E", "share_R", "share_G")
 """``"own_needs"``: the robot's raw ERG needs (Eqs. 1-5) and its need shares."""
 COMM = (
@@ -90,6 +94,9 @@ def observation_space(
         reach = config.arena_size * math.sqrt(2) / config.goal_scale
         low = np.array([-1] * 6 + [0, -reach, -reach, 0], np.float32)
         high = np.array([1] * 7 + [reach, reach, reach], np.float32)
+        if config.target_knows_pursuers:
+            low = np.concatenate([low, -np.ones(len(PURSUERS_VECTOR), np.float32)])
+            high = np.concatenate([high, np.ones(len(PURSUERS_VECTOR), np.float32)])
     else:
         low = np.array([-1] * 6 + [0, -1, -1, -1, -1], np.float32)
         high = np.ones(len(TEAM_VECTOR), np.float32)

@@ -157,6 +157,8 @@ class EnvConfig:
     """Floor added to every weighted deficit before normalising need shares."""
     target_needs: str = "paper"
     """The target's relatedness need N_R_T (Eq. 4): paper (from the team's true distances and views, so it tells the target where the unseen UAV is) or sensed (each pursuer's term from what the target's own camera sees, -1 for one it does not see)."""
+    target_knows_pursuers: bool = False
+    """Privileged, for measuring only: the target's vector also holds UAV's and UGV's offsets (spaces.PURSUERS_VECTOR), to tell how much its narrow camera limits its evasion (BENCHMARKS.md)."""
     target_policy: str | None = None
     """Name of a scripted policy that drives the target inside the env; None: it is an agent."""
     scenario: str = "paper"

@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# The training runs behind BENCHMARKS.md's issue-9 section, resumable: a finished run is
+# skipped, an interrupted one resumes exactly. Usage: scripts/contest_runs.sh LANE [OUT]
+# (lanes a and b split the runs; run both side by side, one torch thread each).
+set -euo pipefail
+lane=${1:?lane a or b}
+out=${2:-runs/i9}
+needsrl=${NEEDSRL:-.venv/bin/needsrl}
+common="total_env_steps=1000000 torch_threads=1"
+declare -A runs=(
+  [default-s1]="seed=1" [default-s2]="seed=2" [default-s7]="seed=7"
+  [selfplay-s1]="seed=1 sparring_fraction=0 target_sparring_fraction=0"
+  [selfplay-s2]="seed=2 sparring_fraction=0 target_sparring_fraction=0"
+  [selfplay-s7]="seed=7 sparring_fraction=0 target_sparring_fraction=0"
+  [occluded-s1]="seed=1 env.scenario=occluded" [occluded-s2]="seed=2 env.scenario=occluded"
+  [occluded-s7]="seed=7 env.scenario=occluded"
+  [oracle-s7]="seed=7 env.target_knows_pursuers=true"
+)
+case $lane in
+  a) order="default-s7 default-s1 default-s2 oracle-s7 occluded-s2" ;;
+  b) order="selfplay-s7 occluded-s7 selfplay-s1 selfplay-s2 occluded-s1" ;;
+  *) echo "lane: a or b" >&2; exit 2 ;;
+esac
+for name in $order; do
+  dir=$out/$name
+  if [[ -f $dir/checkpoint.pt ]]; then
+    $needsrl train --resume "$dir" --quiet
+  else
+    # shellcheck disable=SC2086
+    $needsrl train --out "$dir" --quiet $common ${runs[$name]}
+  fi
+done

@@ -18,7 +18,7 @@ declare -A runs=(
 )
 case $lane in
   a) order="default-s7 default-s1 default-s2 oracle-s7 occluded-s2" ;;
-  b) order="selfplay-s7 occluded-s7 selfplay-s1 selfplay-s2 occluded-s1" ;;
+  b) order="selfplay-s7 selfplay-s1 selfplay-s2 occluded-s1 occluded-s7" ;;
   *) echo "lane: a or b" >&2; exit 2 ;;
 esac
 for name in $order; do

@@ -162,13 +162,16 @@ class TrackingCore:
             except InputError as err:
                 blocked = err
                 continue  # this UAV start's rings are blocked: try another start
-            if math.hypot(*(target - ugv)) >= 2 * margin:
+            # The target starts inside the UAV's view (Table 1's 10 m): with occlusion that
+            # includes the line of sight, or an episode could be lost before its first step.
+            if math.hypot(*(target - ugv)) >= 2 * margin and self._start_seen(b, uav, target):
                 break
         else:
             raise InputError(
                 "team_spawn_distance / target_spawn_distance: no start in "
                 f"{tries} tries puts the UGV and the target in free space "
-                f"{2 * margin:g} m (2 * (ugv.radius + collision_distance)) apart; allowed: "
+                f"{2 * margin:g} m (2 * (ugv.radius + collision_distance)) apart, the target "
+                "in the UAV's sight; allowed: "
                 "wider spawn ranges, or a layout / n_obstacles with more free space"
             ) from blocked
         for _ in range(tries):
@@ -187,6 +190,15 @@ class TrackingCore:
         self.heading[b] = [0.0, *rng.uniform(-np.pi, np.pi, size=2)]
         self.destination[b] = dest
         self.last_action[b] = 0.0
+
+    def _start_seen(self, b: int, uav: np.ndarray, target: np.ndarray) -> bool:
+        """Whether the UAV's camera at ``uav`` sees a target at ``target`` in world ``b``."""
+        cfg = self.config
+        if not cfg.occluded:
+            return True
+        eye = np.array([*uav, cfg.flight_altitude])
+        point = np.array([*target, cfg.target.radius])
+        return not bool(sight_blocked(eye, point, self.lo[b], self.hi[b], self.heights[b]))
 
     def step(self, actions: np.ndarray) -> Batch:
         """Advance every world by one decision step; ``actions [B, 3, 2]`` in [-1, 1].

@@ -155,9 +155,11 @@ def run_learn_bench(
     out: str | Path = "runs/bench-learn",
     episodes: int = 100,
     env_steps: int | None = None,
+    scenario: str = "paper",
 ) -> str:
     """Train the default config for at most ``minutes`` (or exactly ``env_steps``, a budget
-    that does not depend on the machine's speed), then evaluate against ``evasive``."""
+    that does not depend on the machine's speed) in ``scenario``, then evaluate against
+    ``evasive``."""
     from needsrl.experiments.evaluate import CHECKPOINTS, evaluate_run, evaluate_scripted
     from needsrl.training.logger import read_metrics
 
@@ -167,7 +169,7 @@ def run_learn_bench(
     budget = {"max_minutes": minutes, "total_env_steps": 10**9}
     if env_steps is not None:
         budget = {"max_minutes": None, "total_env_steps": env_steps}
-    cfg = apply_overrides(TrainConfig(), budget)
+    cfg = apply_overrides(TrainConfig(), {**budget, "env.scenario": scenario})
     t0 = time.perf_counter()
     trainer = Trainer(cfg, out)
     trainer.run(progress=False)
@@ -198,8 +200,10 @@ def run_learn_bench(
         [
             f"Machine: {machine()}; torch {torch.__version__}",
             "",
-            f"Training: default config (needs_mode all, learning target, {cfg.sparring_worlds} of "
-            f"{cfg.num_envs} worlds sparring against {cfg.sparring_policy}), {trainer.update} updates, "
+            f"Training: default config, scenario {scenario} (needs_mode all, learning target, "
+            f"{cfg.sparring_worlds} of {cfg.num_envs} worlds sparring against "
+            f"{cfg.sparring_policy}, {cfg.target_sparring_worlds} against the "
+            f"{cfg.target_sparring_policy} team), {trainer.update} updates, "
             f"{trainer.env_steps:,} env-steps in {wall / 60:.1f} min wall time.",
             f"Evaluation: {episodes} episodes of {cfg.env.max_steps} steps against the scripted "
             "evasive target, evaluation seeds (distinct from training). best.pt: selected every "

@@ -69,7 +69,11 @@ def cmd_bench(args: argparse.Namespace) -> int:
     elif args.what == "learn":
         from needsrl.bench.train_bench import run_learn_bench
 
-        print(run_learn_bench(minutes=args.minutes, out=args.out, env_steps=args.env_steps))
+        print(
+            run_learn_bench(
+                minutes=args.minutes, out=args.out, env_steps=args.env_steps, scenario=args.scenario
+            )
+        )
     else:
         from needsrl.bench.env_bench import machine
         from needsrl.sensing.check import hidden_share, map_agreement
@@ -278,6 +282,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     b.add_argument("what", choices=["env", "maps", "train", "learn", "contest"])
     b.add_argument("--runs", type=Path, nargs="+", help="run folders to score (contest)")
+    b.add_argument("--scenario", default="paper", help="paper or occluded (learn)")
     b.add_argument("--episodes", type=_positive, default=100, help="episodes per cell (contest)")
     b.add_argument("--updates", type=_positive, default=8, help="timed PPO updates (train)")
     b.add_argument("--minutes", type=float, default=30.0, help="training budget (learn)")

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The training runs behind BENCHMARKS.md's issue-9 section, resumable: a finished run is
 # skipped, an interrupted one resumes exactly. Usage: scripts/contest_runs.sh LANE [OUT]
-# (lanes a and b split the runs; run both side by side, one torch thread each).
+# (lanes a and b split the runs; run both side by side, one torch thread each; c: the rest).
 set -euo pipefail
 lane=${1:?lane a or b}
 out=${2:-runs/i9}
@@ -15,11 +15,13 @@ declare -A runs=(
   [occluded-s1]="seed=1 env.scenario=occluded" [occluded-s2]="seed=2 env.scenario=occluded"
   [occluded-s7]="seed=7 env.scenario=occluded"
   [oracle-s7]="seed=7 env.target_knows_pursuers=true"
+  [control-s7]="seed=7 target_sparring_fraction=0"
 )
 case $lane in
-  a) order="default-s7 default-s1 default-s2 oracle-s7 occluded-s2" ;;
+  a) order="default-s7 default-s1 default-s2 oracle-s7 control-s7" ;;
   b) order="selfplay-s7 selfplay-s1 selfplay-s2 occluded-s1 occluded-s7" ;;
-  *) echo "lane: a or b" >&2; exit 2 ;;
+  c) order="occluded-s2" ;;
+  *) echo "lane: a, b or c" >&2; exit 2 ;;
 esac
 for name in $order; do
   dir=$out/$name

@@ -162,3 +162,18 @@ def test_mp4_without_ffmpeg_raises(monkeypatch, tmp_path) -> None:
         write_mp4([np.zeros((4, 4, 3), np.uint8)], tmp_path / "a.mp4")
     with pytest.raises(RuntimeError, match="GIF|gif"):
         render_episodes(tmp_path / "y", fmt="mp4")
+
+
+def test_occluded_frames_shade_what_the_uav_cannot_see():
+    import needsrl
+    from needsrl.render.frame import HIDDEN
+
+    shaded = {}
+    for scenario in ("paper", "occluded"):
+        env = needsrl.make_env(scenario=scenario, render_mode="rgb_array")
+        env.reset(seed=4)
+        img = env.render()
+        env.close()
+        shaded[scenario] = int((img == np.array(HIDDEN, np.uint8)).all(-1).sum())
+    assert shaded["paper"] == 0
+    assert shaded["occluded"] > 100  # tall blocks in a 10 m view cast shadows

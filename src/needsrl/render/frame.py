@@ -2,7 +2,8 @@
 
 The picture is the arena seen from above with the world's y axis pointing up: obstacles
 shaded by height, the target's destination, the robots' trails, the robots as discs with
-their view ranges, and the UAV-UGV communication link. A thin bar along the top edge shows
+their view ranges (in the occluded scenario, shaded: the ground within the UAV's range that
+its camera cannot see), and the UAV-UGV communication link. A thin bar along the top edge shows
 the episode's progress (``state.step / max_steps``), which also keeps consecutive frames
 distinct so that GIF writers do not merge them.
 """
@@ -41,6 +42,8 @@ LINK: RGB = (60, 60, 160)
 """The UAV-UGV communication link."""
 TICK: RGB = (20, 20, 20)
 """A ground robot's heading tick."""
+HIDDEN: RGB = (205, 205, 215)
+"""In the occluded scenario: the in-range ground that the UAV's camera cannot see."""
 
 # Low obstacles (the UAV flies over them) are sand-coloured, tall ones slate blue-grey;
 # within each family the colour runs from the light to the dark end as height grows.
@@ -122,6 +125,28 @@ def _draw_static(draw: ImageDraw.ImageDraw, state: WorldState, px: _Pixels, size
         draw.rectangle((0, 0, round(frac * (size - 1)), max(1, border // 2)), fill=PROGRESS)
 
 
+def _draw_hidden(draw: ImageDraw.ImageDraw, state: WorldState, px: _Pixels) -> None:
+    """Shade the free cells within the UAV's range that its camera cannot see (occluded):
+    the same map the UAV observes, from the same sensor."""
+    from needsrl.env.spaces import make_sensors  # local: the env imports rendering
+    from needsrl.sensing.maps import FREE, UNKNOWN, terrain_boxes, terrain_heights
+
+    cfg = state.config
+    sensor = make_sensors(cfg)[UAV]
+    lo, hi, codes = terrain_boxes(state.layout, cfg.uav.obs_range + 2.0)
+    pos = state.positions[UAV]
+    heights = terrain_heights(state.layout, cfg.wall_height)
+    seen = sensor.terrain(lo, hi, codes, pos, 0.0, heights)
+    open_view = sensor.terrain(lo, hi, codes, pos, 0.0, np.zeros_like(heights))
+    hidden = (seen == UNKNOWN) & (open_view == FREE)  # in range, free, and out of sight
+    centres = sensor.cell_centres(pos, 0.0)
+    r = sensor.cell / 2
+    for x, y in centres[hidden]:
+        u0, v0 = px(x - r, y + r)
+        u1, v1 = px(x + r, y - r)
+        draw.rectangle((u0, v0, max(u0, u1 - 1), max(v0, v1 - 1)), fill=HIDDEN)
+
+
 def _draw_views(draw: ImageDraw.ImageDraw, state: WorldState, px: _Pixels) -> None:
     """The UAV's circular view and the ground robots' camera wedges (outlines)."""
     cfg = state.config
@@ -165,6 +190,8 @@ def draw_frame(state: WorldState, trail: np.ndarray, comm_link: bool) -> np.ndar
     img = Image.new("RGB", (size, size), BACKGROUND)
     draw = ImageDraw.Draw(img)
     _draw_static(draw, state, px, size)
+    if state.config.occluded:
+        _draw_hidden(draw, state, px)
     trail = np.asarray(trail, dtype=np.float64).reshape(-1, len(ROBOTS), 2)
     if len(trail) >= 2:
         # Pixel coordinates of all trails in one vectorised transform.

@@ -54,14 +54,15 @@ def test_world_kinds_and_the_columns_each_side_learns_from(tmp_path):
     assert stats["charts/episodes_scripted_team"] == 2 * 2  # 2 worlds, 2 episodes each
 
 
-def test_the_target_sparring_team_is_greedy_pursuit_by_default():
+def test_the_target_spars_with_intercept_and_is_scored_by_greedy_pursuit():
     cfg = TrainConfig()
     assert (cfg.sparring_worlds, cfg.target_sparring_worlds) == (8, 8)
     assert TrainConfig(target="evasive").target_sparring_worlds == 0
     assert TrainConfig(num_envs=1).target_sparring_worlds == 0  # the team keeps its world
     both = TrainConfig(num_envs=2, sparring_fraction=0.5, target_sparring_fraction=0.5)
     assert (both.sparring_worlds, both.target_sparring_worlds) == (1, 1)  # no self-play
-    assert cfg.target_sparring_policy == "greedy_pursuit"
+    # Scored by greedy_pursuit (evaluate --team, bench contest), trained against another.
+    assert cfg.target_sparring_policy == "intercept"
 
 
 @pytest.mark.parametrize(

@@ -17,6 +17,7 @@ from needsrl.policies import (
     POLICIES,
     Evasive,
     GreedyPursuit,
+    Intercept,
     RandomWalk,
     ToDestination,
     make_policy,
@@ -255,12 +256,19 @@ def test_greedy_pursuit_slows_to_d_star_in_the_same_scale():
 
 # --- interface -----------------------------------------------------------------------------
 def test_make_policy_names_and_errors():
-    assert set(POLICIES) == {"random_walk", "to_destination", "evasive", "greedy_pursuit"}
+    assert set(POLICIES) == {
+        "random_walk",
+        "to_destination",
+        "evasive",
+        "greedy_pursuit",
+        "intercept",
+    }
     classes = {
         "random_walk": RandomWalk,
         "to_destination": ToDestination,
         "evasive": Evasive,
         "greedy_pursuit": GreedyPursuit,
+        "intercept": Intercept,
     }
     for name, cls in classes.items():
         assert isinstance(make_policy(name), cls)
@@ -292,6 +300,7 @@ def test_make_policy_names_and_errors():
         ("to_destination", UAV),
         ("to_destination", UGV),
         ("greedy_pursuit", TARGET),
+        ("intercept", TARGET),
     ],
 )
 def test_policy_rejects_robot_it_cannot_drive(name, agent):
@@ -309,6 +318,7 @@ DRIVES = {
     "to_destination": (TARGET,),
     "evasive": (TARGET,),
     "greedy_pursuit": TEAM,
+    "intercept": TEAM,
 }
 
 
@@ -413,3 +423,19 @@ def test_grid_clearance_equals_pointwise_clearance(aerial):
         np.testing.assert_array_equal(
             layout.grid_clearance(centres, aerial=aerial), layout.clearance(grid, aerial=aerial)
         )
+
+
+def test_intercept_leads_a_moving_target_and_matches_greedy_on_a_still_one():
+    env = make_env(n_obstacles=0)
+    env.reset(seed=0)
+    core = env.core
+    core.pos[0] = [[0.0, 0.0], [-6.0, 0.0], [6.0, 0.0]]
+    state = env.world_state()
+    greedy, intercept = GreedyPursuit(), Intercept()
+    np.testing.assert_allclose(intercept(state, UAV), greedy(state, UAV))  # target still
+    core.last_action[0, 2] = [0.0, 1.0]  # the target runs +y at 2 m/s
+    moving = env.world_state()
+    lead = min(6.0 / moving.config.uav.max_speed, intercept.max_lead)  # 1.71 s, capped
+    np.testing.assert_allclose(intercept.goal(moving, UAV), [6.0, 2.0 * lead])
+    assert intercept(moving, UAV)[1] > 0.3 and abs(greedy(moving, UAV)[1]) < 1e-6
+    env.close()

@@ -1,4 +1,5 @@
-"""Scripted policies for any robot (random_walk, to_destination, evasive, greedy_pursuit).
+"""Scripted policies for any robot (random_walk, to_destination, evasive, greedy_pursuit,
+intercept).
 
 An env driving the target (``target_policy``) holds one policy per world: a name or a class
 (e.g. ``Evasive``) builds a fresh instance for each; a callable instance (e.g.
@@ -15,6 +16,7 @@ from needsrl.policies.scripted import (
     TEAM_POLICIES,
     Evasive,
     GreedyPursuit,
+    Intercept,
     Policy,
     RandomWalk,
     ToDestination,
@@ -28,6 +30,7 @@ __all__ = [
     "TEAM_POLICIES",
     "Evasive",
     "GreedyPursuit",
+    "Intercept",
     "Policy",
     "RandomWalk",
     "ToDestination",

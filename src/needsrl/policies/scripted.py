@@ -235,11 +235,17 @@ class GreedyPursuit:
     def reset(self, rng: np.random.Generator) -> None:
         self.fields.clear()
 
+    name = "greedy_pursuit"
+
+    def goal(self, state: WorldState, agent: str) -> np.ndarray:
+        """Where the robot heads: the target's current position."""
+        return state.positions[TARGET]
+
     def __call__(self, state: WorldState, agent: str) -> np.ndarray:
         if agent not in TEAM:
-            raise InputError(f"greedy_pursuit drives team robots {TEAM}, not {agent!r}")
+            raise InputError(f"{self.name} drives team robots {TEAM}, not {agent!r}")
         robot = state.config.robot(agent)
-        goal = state.positions[TARGET]
+        goal = self.goal(state, agent)
         delta = goal - state.positions[agent]
         d = float(np.hypot(*delta))
         # Fraction of full speed, in action units: the ramp to d* keeps the per-axis scale.
@@ -253,16 +259,39 @@ class GreedyPursuit:
         return np.clip(a, -1.0, 1.0).astype(np.float32)
 
 
+class Intercept(GreedyPursuit):
+    """Head for where the target will be: its position plus its velocity times a lead time
+    (the time this robot needs to cover the distance, at most ``max_lead`` s), stopping at
+    d* as :class:`GreedyPursuit` does. The target's sparring team: the evaluation's
+    ``greedy_pursuit`` stays an opponent the learning target never trained against.
+    """
+
+    name = "intercept"
+
+    def __init__(self, max_lead: float = 1.5, slow_down: float = 1.0, replan: float = 1.0):
+        super().__init__(slow_down, replan)
+        self.max_lead = max_lead
+
+    def goal(self, state: WorldState, agent: str) -> np.ndarray:
+        p, q = state.positions[agent], state.positions[TARGET]
+        speed = state.config.robot(agent).max_speed
+        lead = min(float(np.hypot(*(q - p))) / speed, self.max_lead)
+        ahead = q + state.velocities[TARGET] * lead
+        half = state.layout.half - state.config.robot(agent).radius  # stay inside the arena
+        return np.clip(ahead, -half, half)
+
+
 POLICIES: dict[str, Callable[[], Policy]] = {
     "random_walk": RandomWalk,
     "to_destination": ToDestination,
     "evasive": Evasive,
     "greedy_pursuit": GreedyPursuit,
+    "intercept": Intercept,
 }
 """Scripted policies by name; each entry builds a fresh policy."""
-TARGET_POLICIES = tuple(sorted(set(POLICIES) - {"greedy_pursuit"}))
+TARGET_POLICIES = tuple(sorted(set(POLICIES) - {"greedy_pursuit", "intercept"}))
 """The names of the scripted policies that can drive the target."""
-TEAM_POLICIES = ("greedy_pursuit", "random_walk")
+TEAM_POLICIES = ("greedy_pursuit", "intercept", "random_walk")
 """The names of the scripted policies that can drive UAV and UGV."""
 
 

@@ -40,8 +40,8 @@ class TrainConfig:
     """The scripted target of the sparring worlds (a policy name)."""
     target_sparring_fraction: float = 0.25
     """With target learn: the fraction of worlds where the scripted target_sparring_policy drives UAV and UGV instead (the mirror of sparring_fraction); the target trains in them, the team does not. Against a learning team alone the target meets no pursuit worth evading early on and learns none (BENCHMARKS.md); 0 turns them off (pure self-play needs both fractions 0)."""
-    target_sparring_policy: str = "greedy_pursuit"
-    """The scripted team of the target's sparring worlds (a team policy name)."""
+    target_sparring_policy: str = "intercept"
+    """The scripted team of the target's sparring worlds (a team policy name); not greedy_pursuit, the team that scores the learned target (BENCHMARKS.md), so that the score is on an opponent it never trained against."""
     seed: int = 0
     """Seed of networks, action sampling and the training worlds (world i gets seed + i)."""
     num_envs: int = 32

@@ -183,18 +183,28 @@ def test_cli_scores_scripted_pairs_and_runs_on_other_worlds(tiny_run, capsys):
 
 
 def test_bench_contest_scores_every_match_on_every_layout_family(tiny_run):
-    from needsrl.bench.contest_bench import LAYOUT_FAMILIES, run_contest_bench
+    from needsrl.bench.contest_bench import LAYOUT_FAMILIES, contest_results
 
-    table = run_contest_bench([tiny_run], episodes=1)
-    rows = [line for line in table.splitlines() if line.startswith(f"| {tiny_run.name} |")]
-    matches = {tuple(cell.strip() for cell in row.split("|")[2:4]) for row in rows}
+    rows = contest_results(tiny_run, episodes=1)
+    matches = {(r["match"], r["layouts"]) for r in rows}
     assert ("team vs evasive", "training layouts") in matches
     assert ("team vs to_destination", "training layouts") in matches
     for family in LAYOUT_FAMILIES:
         assert ("team vs evasive", family) in matches
-    assert ("greedy_pursuit team vs its target", "training layouts") in matches
-    numbers = [float(c) for row in rows[:-1] for c in row.split("|")[4:6]]
-    assert all(np.isfinite(numbers))
+    assert ("greedy_pursuit vs its target", "training layouts") in matches
+    assert all(np.isfinite(r["team_return"]) and 0 <= r["success"] <= 1 for r in rows)
+
+
+def test_intervals_over_seeds_come_from_scipy_bootstrap():
+    from needsrl.bench.contest_bench import mean_interval
+
+    text = mean_interval([1.0, 2.0, 3.0, 10.0])
+    mean, low, high = (
+        float(x) for x in text.replace("[", "").replace("]", "").replace(",", "").split()
+    )
+    assert mean == 4.0 and 1.0 <= low < mean < high <= 10.0
+    assert mean_interval([5.0]) == "5.00"
+    assert mean_interval([2.0, 2.0]) == "2.00 [2.00, 2.00]"
 
 
 def test_the_privileged_target_reads_the_pursuers_offsets():

@@ -2,17 +2,24 @@
 
 For each run: its team (last checkpoint, mean actions) against every scripted target, on
 the run's own layout distribution and on unseen layout families (:data:`LAYOUT_FAMILIES`);
-its trained target against the scripted ``greedy_pursuit`` team (how much it evades). The
-scripted team's scores on the same episodes stand beside them as the yardstick. All
-episodes use the evaluation seeds (``EVAL_SEED`` on): no run trained or was selected on
-them, and best.pt is not used (it is selected against ``select_target``, one of the targets
-here), so every number is of the last networks.
+its trained target against the scripted ``greedy_pursuit`` team (how much it evades; the
+default target spars with ``intercept``, never with ``greedy_pursuit``). The scripted team's
+scores on the same episodes stand beside them as the yardstick. All episodes use the
+evaluation seeds (``EVAL_SEED`` on): no run trained or was selected on them, and best.pt is
+not used (it is selected against ``select_target``, one of the targets here), so every
+number is of the last networks. Runs named ``NAME-sSEED`` are also summarised per ``NAME``
+over their seeds: the mean and a 95% bootstrap interval (``scipy.stats.bootstrap``).
 """
 
 from __future__ import annotations
 
+import re
+from collections import defaultdict
 from pathlib import Path
 from typing import Any
+
+import numpy as np
+from scipy import stats
 
 from needsrl.bench.env_bench import machine
 from needsrl.configs import apply_overrides
@@ -27,53 +34,93 @@ LAYOUT_FAMILIES: dict[str, dict[str, Any]] = {
 """Unseen layout families (overrides of the run's world): 75% more obstacles in the same
 arena; a 60 m arena at the same obstacle density; nearly every block tall and larger."""
 
-
-def _cells(r: dict[str, Any]) -> str:
-    return f"{r['success_rate']:.2f} | {r['team_return']:.1f}"
+TRAINING = "training layouts"
 
 
-def contest_rows(run: Path, episodes: int) -> list[str]:
-    """Markdown rows of one run: team vs each target and layout family, target vs greedy."""
+def contest_results(run: Path, episodes: int) -> list[dict[str, Any]]:
+    """One row per match of one run: the learned side's and the scripted team's scores."""
     cfg, _ = load_run(run)
     rows = []
-    worlds = {"training layouts": {}} | LAYOUT_FAMILIES
+    worlds = {TRAINING: {}} | LAYOUT_FAMILIES
     for world, overrides in worlds.items():
         for target in TARGET_POLICIES:
-            if world != "training layouts" and target != "evasive":
+            if world != TRAINING and target != "evasive":
                 continue  # the unseen families: against evasive only (the slowest to run)
             learned = evaluate_run(run, episodes, target, env_overrides=overrides)
             env = apply_overrides(cfg.env, overrides) if overrides else cfg.env
             scripted = evaluate_scripted("greedy_pursuit", target, episodes, env)
-            rows.append(
-                f"| {run.name} | team vs {target} | {world} | {_cells(learned)} | "
-                f"{_cells(scripted)} |"
-            )
+            rows.append(_row(run, f"team vs {target}", world, learned, scripted))
     if cfg.target in ("learn", "frozen"):
         target = evaluate_run(run, episodes, team="greedy_pursuit")
         evasive = evaluate_scripted("greedy_pursuit", "evasive", episodes, cfg.env)
-        rows.append(
-            f"| {run.name} | greedy_pursuit team vs its target | training layouts | "
-            f"{_cells(target)} | {_cells(evasive)} (vs evasive) |"
-        )
+        rows.append(_row(run, "greedy_pursuit vs its target", TRAINING, target, evasive))
     return rows
 
 
+def _row(run: Path, match: str, world: str, learned: dict, scripted: dict) -> dict[str, Any]:
+    return {
+        "run": run.name,
+        "group": re.sub(r"-s\d+$", "", run.name),
+        "match": match,
+        "layouts": world,
+        "success": learned["success_rate"],
+        "team_return": learned["team_return"],
+        "scripted_success": scripted["success_rate"],
+        "scripted_return": scripted["team_return"],
+    }
+
+
+def mean_interval(values: list[float], seed: int = 0) -> str:
+    """``mean [low, high]``: a 95% percentile bootstrap interval over ``values`` (one
+    value: the mean alone; all equal: a point interval)."""
+    x = np.asarray(values, dtype=np.float64)
+    if len(x) < 2 or np.ptp(x) == 0:
+        return f"{x.mean():.2f}" + ("" if len(x) < 2 else f" [{x[0]:.2f}, {x[0]:.2f}]")
+    ci = stats.bootstrap(
+        (x,), np.mean, n_resamples=10_000, method="percentile", random_state=seed
+    ).confidence_interval
+    return f"{x.mean():.2f} [{ci.low:.2f}, {ci.high:.2f}]"
+
+
 def run_contest_bench(runs: list[Path], episodes: int = 100) -> str:
-    """The table of :func:`contest_rows` for every run, with the machine and the budget."""
+    """Per-run rows of :func:`contest_results`, then the per-group summary over seeds."""
+    results = [row for run in runs for row in contest_results(run, episodes)]
     lines = [
         f"Machine: {machine()}",
         "",
         f"{episodes} evaluation episodes per cell (seeds from 1,000,000), mean actions, last "
-        "checkpoint. Scripted: the greedy_pursuit team on the same episodes.",
+        "checkpoint. Scripted: the greedy_pursuit team on the same episodes (for the target's "
+        "row: greedy_pursuit vs evasive).",
         "",
         "| run | match | layouts | success | team return | scripted success | scripted return |",
         "|---|---|---|---:|---:|---:|---:|",
     ]
+    lines += [
+        f"| {r['run']} | {r['match']} | {r['layouts']} | {r['success']:.2f} | "
+        f"{r['team_return']:.1f} | {r['scripted_success']:.2f} | {r['scripted_return']:.1f} |"
+        for r in results
+    ]
+    cells: dict[tuple[str, str, str], list[dict]] = defaultdict(list)
+    for r in results:
+        cells[r["group"], r["match"], r["layouts"]].append(r)
+    lines += [
+        "",
+        "Over seeds: mean and 95% bootstrap interval (scipy.stats.bootstrap, percentile).",
+        "",
+        "| runs | seeds | match | layouts | success | team return |",
+        "|---|---:|---|---|---:|---:|",
+    ]
+    for (group, match, world), rows in cells.items():
+        lines.append(
+            f"| {group} | {len(rows)} | {match} | {world} | "
+            f"{mean_interval([r['success'] for r in rows])} | "
+            f"{mean_interval([r['team_return'] for r in rows])} |"
+        )
     for run in runs:
         cfg, ckpt = load_run(run)
-        lines += contest_rows(run, episodes)
         lines.append(
-            f"| {run.name} | ({ckpt['counters']['env_steps']:,} env-steps, scenario "
-            f"{getattr(cfg.env, 'scenario', 'paper')}, seed {cfg.seed}) | | | | | |"
+            f"\n{run.name}: {ckpt['counters']['env_steps']:,} env-steps, scenario "
+            f"{cfg.env.scenario}, seed {cfg.seed}, sparring {cfg.sparring_worlds} / target "
+            f"sparring {cfg.target_sparring_worlds} of {cfg.num_envs} worlds."
         )
     return "\n".join(lines)

@@ -28,8 +28,9 @@ from needsrl.sensing.maps import (
 )
 from needsrl.world.config import ROBOTS, TARGET, TEAM, UAV, UGV, EnvConfig
 from needsrl.world.geometry import point_box_distance, segment_hits_box, sight_blocked
-from needsrl.world.layout import Layout, fixed_layout, random_layout, sample_free_point
+from needsrl.world.layout import Layout, fixed_layout, random_layout
 from needsrl.world.physics import BulletWorld
+from needsrl.world.spawn import sample_starts
 from needsrl.world.state import WorldState
 
 iA, iG, iT = (ROBOTS.index(a) for a in (UAV, UGV, TARGET))
@@ -135,60 +136,13 @@ class TrackingCore:
         self.reset(index)
 
     def _spawn(self, b: int, layout: Layout, rng: np.random.Generator) -> None:
-        """Start poses and destination of world ``b``; InputError when none is found.
-
-        Rejection sampling. EnvConfig refuses ranges that rarely succeed (at least 5% of
-        draws start the UGV and the target apart, and a destination arena_size / 2 away
-        exists from every start), so only a crowded layout runs out of the tries.
-        """
+        """Start poses and destination of world ``b`` (``world.spawn.sample_starts``)."""
         cfg = self.config
-        margin = cfg.ugv.radius + cfg.collision_distance
-        tries = 1000  # 100 used to fall through silently with overlapping starts
-        blocked: InputError | None = None
-        for _ in range(tries):
-            uav = sample_free_point(layout, rng, margin)
-            try:  # the UGV's ring first, then the target's (the order of the draws)
-                ugv = sample_free_point(
-                    layout, rng, margin, uav, cfg.team_spawn_distance, field="team_spawn_distance"
-                )
-                target = sample_free_point(
-                    layout,
-                    rng,
-                    margin,
-                    uav,
-                    cfg.target_spawn_distance,
-                    field="target_spawn_distance",
-                )
-            except InputError as err:
-                blocked = err
-                continue  # this UAV start's rings are blocked: try another start
-            # The target starts inside the UAV's view (Table 1's 10 m): with occlusion that
-            # includes the line of sight, or an episode could be lost before its first step.
-            if math.hypot(*(target - ugv)) >= 2 * margin and self._start_seen(b, uav, target):
-                break
-        else:
-            raise InputError(
-                "team_spawn_distance / target_spawn_distance: no start in "
-                f"{tries} tries puts the UGV and the target in free space "
-                f"{2 * margin:g} m (2 * (ugv.radius + collision_distance)) apart, the target "
-                "in the UAV's sight; allowed: "
-                "wider spawn ranges, or a layout / n_obstacles with more free space"
-            ) from blocked
-        for _ in range(tries):
-            dest = sample_free_point(layout, rng, margin)
-            if math.hypot(*(dest - target)) >= cfg.destination_min_distance:
-                break
-        else:
-            raise InputError(
-                f"destination_min_distance: got {cfg.destination_min_distance!r}, but no free "
-                f"point that far from the target's start {np.round(target, 2).tolist()} was "
-                f"found in {tries} tries; allowed: a smaller distance, or a layout / "
-                "n_obstacles with free space that far apart"
-            )
-        self.pos[b] = np.stack([uav, ugv, target])
+        self.pos[b], self.destination[b] = sample_starts(
+            cfg, layout, rng, lambda uav, target: self._start_seen(b, uav, target)
+        )
         self.z[b] = [cfg.flight_altitude, cfg.ugv.radius, cfg.target.radius]
         self.heading[b] = [0.0, *rng.uniform(-np.pi, np.pi, size=2)]
-        self.destination[b] = dest
         self.last_action[b] = 0.0
 
     def _start_seen(self, b: int, uav: np.ndarray, target: np.ndarray) -> bool:

@@ -13,7 +13,8 @@ from needsrl.env.vector import VectorTrackingEnv
 from needsrl.experiments.episodes import JointActor, NetworkActor, ScriptedTeam
 from needsrl.experiments.evaluate import evaluate_run, load_agents, load_run
 from needsrl.training.config import TrainConfig
-from needsrl.training.trainer import SCRIPTED_TARGET, SCRIPTED_TEAM, SELF_PLAY, Trainer
+from needsrl.training.sparring import SCRIPTED_TARGET, SCRIPTED_TEAM, SELF_PLAY
+from needsrl.training.trainer import Trainer
 
 TEAM = ("uav_0", "ugv_0")
 
@@ -22,12 +23,12 @@ def test_world_kinds_and_the_columns_each_side_learns_from(tmp_path):
     # 8 worlds: round(0.25 * 8) = 2 scripted-target worlds, round(0.25 * 8) = 2 scripted-team.
     cfg = small(num_envs=8, sparring_fraction=0.25, target_sparring_fraction=0.25)
     t = Trainer(cfg, tmp_path)
-    assert t.kinds.tolist() == [SELF_PLAY] * 4 + [SCRIPTED_TEAM] * 2 + [SCRIPTED_TARGET] * 2
+    assert t.worlds.kinds.tolist() == [SELF_PLAY] * 4 + [SCRIPTED_TEAM] * 2 + [SCRIPTED_TARGET] * 2
     assert t.buffers["uav_0"].rewards.shape[1] == 6  # self-play and the scripted target's
     assert t.buffers["target_0"].rewards.shape[1] == 6  # self-play and the scripted team's
     sent, scripted = [], []
     real_step = t.env.step
-    for b, policies in t.scripted:
+    for b, policies in t.worlds.scripted:
         for a, policy in policies.items():
 
             def recording(state, agent, policy=policy, b=b):

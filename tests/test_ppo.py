@@ -33,7 +33,7 @@ def small(**overrides) -> TrainConfig:
 def test_first_minibatch_ratio_is_one(tmp_path, sparring):
     # With a sparring world the target's rollout holds its own three worlds only.
     trainer = Trainer(small(num_envs=4, sparring_fraction=sparring), tmp_path)
-    assert len(trainer.sparring) == (1 if sparring else 0)
+    assert len(trainer.worlds.sparring) == (1 if sparring else 0)
     trainer.collect()  # two episodes per world: sequences cross an episode boundary
     for a in trainer.trained:
         buf = trainer.buffers[a]
@@ -384,7 +384,7 @@ def test_sparring_worlds_train_the_team_but_not_the_target(tmp_path):
         small(num_envs=4, sparring_fraction=0.5, target_sparring_fraction=0), tmp_path
     )
     stats = trainer.collect()
-    assert list(trainer.sparring) == [2, 3]
+    assert list(trainer.worlds.sparring) == [2, 3]
     assert trainer.buffers["uav_0"].rewards.shape[1] == 4
     assert trainer.buffers["target_0"].rewards.shape[1] == 2  # its own worlds only
     assert 0.0 <= stats["charts/success_rate_sparring"] <= 1.0

@@ -128,7 +128,7 @@ def test_the_target_learns_from_its_own_worlds_only(tmp_path, monkeypatch):
     buffer holds exactly its own worlds' data, and its GAE and ratio use nothing else."""
     cfg = small(num_envs=4, sparring_fraction=0.25)
     t = Trainer(cfg, tmp_path)
-    assert list(t.sparring) == [3]
+    assert list(t.worlds.sparring) == [3]
     own = [0, 1, 2]
     seen = {"rewards": [], "actions": [], "obs": []}
     real_step = t.env.step

@@ -24,20 +24,16 @@ from tqdm import tqdm
 
 import needsrl
 from needsrl.agents.runtime import Decision, NeedsAgents, to_torch
-from needsrl.configs import InputError, save_yaml, to_dict
+from needsrl.configs import save_yaml, to_dict
 from needsrl.env.vector import VectorTrackingEnv
 from needsrl.experiments.episodes import NetworkActor, play_episodes
-from needsrl.policies import make_policy, reset_policy
 from needsrl.training.checkpoint import load_network, read_frozen, read_resume, save_checkpoint
 from needsrl.training.config import TrainConfig
 from needsrl.training.logger import RunLogger
 from needsrl.training.ppo import ppo_update, sequence_orders
 from needsrl.training.rollout import EpisodeStats, RobotRollout, gae
+from needsrl.training.sparring import SparringWorlds
 from needsrl.world.config import TARGET, TEAM
-
-SELF_PLAY, SCRIPTED_TEAM, SCRIPTED_TARGET = 0, 1, 2
-"""World kinds (``Trainer.kinds``): both sides learn; a scripted team (the target's
-sparring, ``target_sparring_fraction``); a scripted target (the team's, ``sparring_fraction``)."""
 
 SELECT_SEED = 2_000_000
 """First seed of the validation worlds that pick best.pt: neither the training seeds
@@ -45,11 +41,6 @@ SELECT_SEED = 2_000_000
 
 Obs = dict[str, dict[str, torch.Tensor]]
 """Per agent, each observation key as a tensor ``[N, ...]``."""
-
-
-def _columns(mask: np.ndarray) -> np.ndarray | slice:
-    """A robot's columns of the ``[T, N]`` rollout: its worlds, or all of them as a slice."""
-    return slice(None) if mask.all() else np.flatnonzero(mask)
 
 
 class Trainer:
@@ -103,31 +94,8 @@ class Trainer:
             )
             for a in self.trained
         }
-        # World kinds: self-play first, then the target's sparring worlds (a scripted team
-        # drives UAV and UGV), then the team's (a scripted target). A side's PPO learns
-        # from the worlds where its networks play, and never sees the others' data.
-        s_team, s_target = cfg.sparring_worlds, cfg.target_sparring_worlds
-        if (s_team or s_target) and not hasattr(self.env, "world_state"):
-            raise InputError(
-                "sparring_fraction / target_sparring_fraction: a scripted sparring side needs "
-                "the tracking world's state; set both to 0 for this env"
-            )
-        self.sparring = np.arange(n - s_team, n)
-        self.target_sparring = np.arange(n - s_team - s_target, n - s_team)
-        # (world, {agent: policy}): the scripted side of every sparring world.
-        self.scripted = [
-            (int(b), {TARGET: make_policy(cfg.sparring_policy)}) for b in self.sparring
-        ]
-        self.scripted += [
-            (int(b), {a: make_policy(cfg.target_sparring_policy) for a in TEAM})
-            for b in self.target_sparring
-        ]
-        self.kinds = np.full(n, SELF_PLAY, np.int8)  # [N]: who plays in each world
-        self.kinds[self.target_sparring] = SCRIPTED_TEAM
-        self.kinds[self.sparring] = SCRIPTED_TARGET
-        self.learned = self.kinds != SCRIPTED_TARGET  # [N]: the network drives the target
-        team_plays = self.kinds != SCRIPTED_TEAM
-        self.columns = {a: _columns(self.learned if a == TARGET else team_plays) for a in names}
+        self.worlds = SparringWorlds(cfg, hasattr(self.env, "world_state"))
+        self.columns = {a: self.worlds.columns(a) for a in names}
         self.generator = torch.Generator().manual_seed(cfg.seed)
         workers = min(self.threads, len(self.trained)) if cfg.parallel_updates else 1
         self.pool = ThreadPoolExecutor(workers, "needsrl-ppo") if workers > 1 else None
@@ -234,21 +202,14 @@ class Trainer:
             return self.agents.act(obs, self.states, self.starts)
 
     def _env_actions(self, dec: dict[str, Decision], t: int) -> dict[str, np.ndarray]:
-        """Per agent ``[N, 2]``: the networks' actions, with the rows of the scripted side
-        of each sparring world replaced by its policy (seeded by the run's seed, world and
-        step, so a run is deterministic under its seed)."""
+        """Per agent ``[N, 2]``: the networks' actions, the sparring worlds' scripted sides'
+        rows replaced by their policies (``SparringWorlds.override``)."""
         actions = {a: d.action.numpy() for a, d in dec.items()}
-        if not self.scripted:
+        if not self.worlds.scripted:  # also: an env without world_state (the test tasks)
             return actions
-        actions = {a: v.copy() for a, v in actions.items()}
-        for b, policies in self.scripted:
-            state = self.env.world_state(b)
-            for k, (a, policy) in enumerate(policies.items()):
-                if self.starts[b]:
-                    seed = [self.cfg.seed, b, self.env_steps + t]
-                    reset_policy(policy, np.random.default_rng(seed + ([k] if k else [])))
-                actions[a][b] = policy(state, a)
-        return actions
+        return self.worlds.override(
+            actions, self.env.world_state, self.starts.numpy(), self.env_steps + t
+        )
 
     def _rewards(
         self,
@@ -296,7 +257,7 @@ class Trainer:
         """Fill every trained robot's buffer ``[T, N_robot, ...]``; returns episode
         statistics and timings."""
         names = self.agents.agents
-        stats = EpisodeStats(names, self.kinds)
+        stats = EpisodeStats(names, self.worlds.kinds)
         t_env = t_inf = t_spar = 0.0
         for t in range(self.cfg.rollout_steps):
             t0 = time.perf_counter()

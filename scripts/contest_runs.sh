@@ -16,11 +16,13 @@ declare -A runs=(
   [occluded-s7]="seed=7 env.scenario=occluded"
   [oracle-s7]="seed=7 env.target_knows_pursuers=true"
   [control-s7]="seed=7 target_sparring_fraction=0"
+  [league-s7]="seed=7 sparring_fraction=0 target_sparring_fraction=0 pool_fraction=0.25"
+  [league-s1]="seed=1 sparring_fraction=0 target_sparring_fraction=0 pool_fraction=0.25"
 )
 case $lane in
-  a) order="default-s7 default-s1 default-s2 oracle-s7 control-s7" ;;
+  a) order="default-s7 default-s1 default-s2 league-s7 oracle-s7 control-s7" ;;
   b) order="selfplay-s7 selfplay-s1 selfplay-s2 occluded-s1 occluded-s7" ;;
-  c) order="occluded-s2" ;;
+  c) order="occluded-s2 league-s1" ;;
   *) echo "lane: a, b or c" >&2; exit 2 ;;
 esac
 for name in $order; do

@@ -40,6 +40,12 @@ class TrainConfig:
     """The scripted target of the sparring worlds (a policy name)."""
     target_sparring_fraction: float = 0.25
     """With target learn: the fraction of worlds where the scripted target_sparring_policy drives UAV and UGV instead (the mirror of sparring_fraction); the target trains in them, the team does not. Against a learning team alone the target meets no pursuit worth evading early on and learns none (BENCHMARKS.md); 0 turns them off (pure self-play needs both fractions 0)."""
+    pool_fraction: float = 0.0
+    """Fictitious self-play (training/pool.py): with target learn, this fraction of worlds plays the learning team against a frozen past target, and as many the learning target against a frozen past team; 0: off."""
+    pool_every: int = 10
+    """With pool_fraction: add a snapshot of all networks to the pool every this many updates (the initial networks are the first)."""
+    pool_size: int = 10
+    """With pool_fraction: the newest this many snapshots are kept; each side draws one per update, uniformly."""
     target_sparring_policy: str = "intercept"
     """The scripted team of the target's sparring worlds (a team policy name); not greedy_pursuit, the team that scores the learned target (BENCHMARKS.md), so that the score is on an opponent it never trained against."""
     seed: int = 0
@@ -164,10 +170,20 @@ class TrainConfig:
             self.target_sparring_fraction,
         )
         check(
-            self.sparring_fraction + self.target_sparring_fraction <= 1,
+            0 <= self.pool_fraction < 0.5,
+            "pool_fraction",
+            "0 <= fraction < 0.5 (it is taken twice: past targets, past teams)",
+            self.pool_fraction,
+        )
+        for f in ("pool_every", "pool_size"):
+            v = getattr(self, f)
+            check(isinstance(v, int) and v >= 1, f, "an integer >= 1", v)
+        taken = self.sparring_fraction + self.target_sparring_fraction + 2 * self.pool_fraction
+        check(
+            taken <= 1,
             "target_sparring_fraction",
-            f"at most 1 - sparring_fraction = {1 - self.sparring_fraction:g} (a world has "
-            "one scripted side at most)",
+            f"sparring_fraction + target_sparring_fraction + 2 * pool_fraction at most 1 "
+            f"(a world has one non-learning side at most); got {taken:g}",
             self.target_sparring_fraction,
         )
         for f in (
@@ -255,6 +271,15 @@ class TrainConfig:
             return 0
         n = self.num_envs
         return min(round(self.target_sparring_fraction * n), n - max(self.sparring_worlds, 1))
+
+    @property
+    def pool_worlds(self) -> int:
+        """Worlds with a past target, and as many with a past team: 0 unless the target
+        learns; each side keeps at least one world of its own."""
+        if self.target != "learn":
+            return 0
+        n, taken = self.num_envs, self.sparring_worlds + self.target_sparring_worlds
+        return max(min(round(self.pool_fraction * n), (n - taken - 1) // 2), 0)
 
     @property
     def env_steps_per_update(self) -> int:

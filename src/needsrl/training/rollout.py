@@ -86,10 +86,11 @@ def gae(
     return adv, adv + values
 
 
-KIND_SUFFIX = ("", "_scripted_team", "_sparring")
-"""Suffix of the ``charts/...`` metrics per world kind (the trainer's SELF_PLAY,
-SCRIPTED_TEAM and SCRIPTED_TARGET): self-play unsuffixed, then the target's sparring
-worlds (a scripted team against the learning target), then the team's (a scripted target)."""
+KIND_SUFFIX = ("", "_scripted_team", "_sparring", "_past_team", "_past_target")
+"""Suffix of the ``charts/...`` metrics per world kind (``training.sparring``'s SELF_PLAY,
+SCRIPTED_TEAM, SCRIPTED_TARGET, PAST_TEAM, PAST_TARGET): self-play unsuffixed, the target's
+sparring worlds (a scripted team against the learning target), the team's (a scripted
+target), and the opponent pool's (a frozen past team, a frozen past target)."""
 
 
 class EpisodeStats:

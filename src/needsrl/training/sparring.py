@@ -1,7 +1,8 @@
 """The world kinds of a training run: who plays whom in each of its worlds.
 
 Self-play worlds come first, then the target's sparring worlds (a scripted team drives UAV
-and UGV: ``target_sparring_fraction``), then the team's (a scripted target:
+and UGV: ``target_sparring_fraction``), the pool's past-team and past-target worlds
+(``pool_fraction`` each), then the team's sparring worlds (a scripted target:
 ``sparring_fraction``). A side's PPO learns from the worlds where its networks play and
 never sees the others' data. The scripted sides are reset at each episode start from the
 run's seed, the world and the step, so a run is deterministic under its seed and a resume
@@ -20,9 +21,10 @@ from needsrl.training.config import TrainConfig
 from needsrl.world.config import TARGET, TEAM
 from needsrl.world.state import WorldState
 
-SELF_PLAY, SCRIPTED_TEAM, SCRIPTED_TARGET = 0, 1, 2
+SELF_PLAY, SCRIPTED_TEAM, SCRIPTED_TARGET, PAST_TEAM, PAST_TARGET = 0, 1, 2, 3, 4
 """World kinds: both sides learn; a scripted team (the target's sparring worlds); a
-scripted target (the team's sparring worlds). Indices into ``rollout.KIND_SUFFIX``."""
+scripted target (the team's sparring worlds); a frozen past team, a frozen past target
+(the opponent pool, training/pool.py). Indices into ``rollout.KIND_SUFFIX``."""
 
 
 def _columns(mask: np.ndarray) -> np.ndarray | slice:
@@ -35,6 +37,7 @@ class SparringWorlds:
 
     def __init__(self, cfg: TrainConfig, has_world_state: bool) -> None:
         n, s_team, s_target = cfg.num_envs, cfg.sparring_worlds, cfg.target_sparring_worlds
+        p = cfg.pool_worlds
         if (s_team or s_target) and not has_world_state:
             raise InputError(
                 "sparring_fraction / target_sparring_fraction: a scripted sparring side needs "
@@ -42,11 +45,18 @@ class SparringWorlds:
             )
         self.seed = cfg.seed
         self.sparring = np.arange(n - s_team, n)  # a scripted target
-        self.target_sparring = np.arange(n - s_team - s_target, n - s_team)  # a scripted team
+        self.past_target = np.arange(n - s_team - p, n - s_team)
+        self.past_team = np.arange(n - s_team - 2 * p, n - s_team - p)
+        start = n - s_team - 2 * p - s_target
+        self.target_sparring = np.arange(start, start + s_target)  # a scripted team
         self.kinds = np.full(n, SELF_PLAY, np.int8)  # [N]: who plays in each world
         self.kinds[self.target_sparring] = SCRIPTED_TEAM
+        self.kinds[self.past_team] = PAST_TEAM
+        self.kinds[self.past_target] = PAST_TARGET
         self.kinds[self.sparring] = SCRIPTED_TARGET
-        self.learned = self.kinds != SCRIPTED_TARGET  # [N]: the network drives the target
+        # [N]: the learning network drives the target / the team there.
+        self.learned = ~np.isin(self.kinds, (SCRIPTED_TARGET, PAST_TARGET))
+        self.team_learns = ~np.isin(self.kinds, (SCRIPTED_TEAM, PAST_TEAM))
         # (world, {agent: policy}): the scripted side of every sparring world.
         self.scripted: list[tuple[int, dict[str, Policy]]] = [
             (int(b), {TARGET: make_policy(cfg.sparring_policy)}) for b in self.sparring
@@ -58,7 +68,7 @@ class SparringWorlds:
 
     def columns(self, agent: str) -> np.ndarray | slice:
         """The worlds whose data ``agent``'s PPO learns from: those where its network plays."""
-        return _columns(self.learned if agent == TARGET else self.kinds != SCRIPTED_TEAM)
+        return _columns(self.learned if agent == TARGET else self.team_learns)
 
     def override(
         self,

@@ -30,6 +30,7 @@ from needsrl.experiments.episodes import NetworkActor, play_episodes
 from needsrl.training.checkpoint import load_network, read_frozen, read_resume, save_checkpoint
 from needsrl.training.config import TrainConfig
 from needsrl.training.logger import RunLogger
+from needsrl.training.pool import OpponentPool
 from needsrl.training.ppo import ppo_update, sequence_orders
 from needsrl.training.rollout import EpisodeStats, RobotRollout, gae
 from needsrl.training.sparring import SparringWorlds
@@ -95,6 +96,13 @@ class Trainer:
             for a in self.trained
         }
         self.worlds = SparringWorlds(cfg, hasattr(self.env, "world_state"))
+        self.opponents: OpponentPool | None = None  # fictitious self-play (pool_fraction)
+        if cfg.pool_worlds:
+            w = self.worlds
+            self.opponents = OpponentPool(
+                spaces, cfg.agent_configs(), w.past_team, w.past_target, cfg.pool_size, cfg.seed
+            )
+            self.opponents.add(self.agents)  # the initial networks: the first snapshot
         self.columns = {a: self.worlds.columns(a) for a in names}
         self.generator = torch.Generator().manual_seed(cfg.seed)
         workers = min(self.threads, len(self.trained)) if cfg.parallel_updates else 1
@@ -150,6 +158,7 @@ class Trainer:
                 "generator": self.generator.get_state(),
                 "episode_starts": self.env.episode_starts(),
                 "best": {"score": self.best_score},
+                "pool": None if self.opponents is None else self.opponents.state_dict(),
             },
         )
 
@@ -163,6 +172,8 @@ class Trainer:
         self.update, self.env_steps = counters["update"], counters["env_steps"]
         self.elapsed = counters["elapsed"]
         self.best_score = data["best"]["score"]
+        if self.opponents is not None:
+            self.opponents.load_state_dict(data["pool"])
         save_yaml(self.cfg, self.out / "config.yaml")
         self.obs, self.infos = self.env.replay_episode_starts(data["episode_starts"])
 
@@ -201,15 +212,19 @@ class Trainer:
         with torch.inference_mode():
             return self.agents.act(obs, self.states, self.starts)
 
-    def _env_actions(self, dec: dict[str, Decision], t: int) -> dict[str, np.ndarray]:
+    def _env_actions(self, dec: dict[str, Decision], t: int, obs: Obs) -> dict[str, np.ndarray]:
         """Per agent ``[N, 2]``: the networks' actions, the sparring worlds' scripted sides'
-        rows replaced by their policies (``SparringWorlds.override``)."""
-        actions = {a: d.action.numpy() for a, d in dec.items()}
-        if not self.worlds.scripted:  # also: an env without world_state (the test tasks)
-            return actions
-        return self.worlds.override(
-            actions, self.env.world_state, self.starts.numpy(), self.env_steps + t
-        )
+        rows replaced by their policies (``SparringWorlds.override``) and the pool worlds'
+        frozen sides' rows by theirs (``OpponentPool.act``)."""
+        actions = {a: d.action.numpy().copy() for a, d in dec.items()}
+        if self.worlds.scripted:  # (an env without world_state has none: the test tasks)
+            actions = self.worlds.override(
+                actions, self.env.world_state, self.starts.numpy(), self.env_steps + t
+            )
+        if self.opponents is not None:
+            for a, (worlds, frozen) in self.opponents.act(obs, self.starts).items():
+                actions[a][worlds] = frozen
+        return actions
 
     def _rewards(
         self,
@@ -257,6 +272,8 @@ class Trainer:
         """Fill every trained robot's buffer ``[T, N_robot, ...]``; returns episode
         statistics and timings."""
         names = self.agents.agents
+        if self.opponents is not None:
+            self.opponents.choose(self.update)  # one snapshot per side for this rollout
         stats = EpisodeStats(names, self.worlds.kinds)
         t_env = t_inf = t_spar = 0.0
         for t in range(self.cfg.rollout_steps):
@@ -264,7 +281,7 @@ class Trainer:
             obs = {a: to_torch(self.obs[a]) for a in names}
             dec = self._decide(obs)
             t1 = time.perf_counter()
-            actions = self._env_actions(dec, t)
+            actions = self._env_actions(dec, t, obs)
             t2 = time.perf_counter()
             next_obs, rewards, _, truncations, infos = self.env.step(actions)
             t3 = time.perf_counter()
@@ -333,6 +350,8 @@ class Trainer:
         stats.update(self.learn())
         t2 = time.perf_counter()
         self.update += 1
+        if self.opponents is not None and self.update % cfg.pool_every == 0:
+            self.opponents.add(self.agents)
         self.env_steps += cfg.env_steps_per_update
         self.elapsed += t2 - t0
         stats["perf/update_seconds"] = t2 - t1

@@ -13,6 +13,7 @@ over their seeds: the mean and a 95% bootstrap interval (``scipy.stats.bootstrap
 
 from __future__ import annotations
 
+import json
 import re
 from collections import defaultdict
 from pathlib import Path
@@ -38,8 +39,18 @@ TRAINING = "training layouts"
 
 
 def contest_results(run: Path, episodes: int) -> list[dict[str, Any]]:
-    """One row per match of one run: the learned side's and the scripted team's scores."""
-    cfg, _ = load_run(run)
+    """One row per match of one run: the learned side's and the scripted team's scores.
+
+    Kept in ``RUN/contest.json`` and reused while the run's checkpoint and ``episodes``
+    are the same, so scoring many runs can stop and go on.
+    """
+    cfg, ckpt = load_run(run)
+    key = {"episodes": episodes, "env_steps": ckpt["counters"]["env_steps"], "version": 1}
+    cache = Path(run) / "contest.json"
+    if cache.is_file():
+        saved = json.loads(cache.read_text())
+        if saved.get("key") == key:
+            return saved["rows"]
     rows = []
     worlds = {TRAINING: {}} | LAYOUT_FAMILIES
     for world, overrides in worlds.items():
@@ -54,6 +65,9 @@ def contest_results(run: Path, episodes: int) -> list[dict[str, Any]]:
         target = evaluate_run(run, episodes, team="greedy_pursuit")
         evasive = evaluate_scripted("greedy_pursuit", "evasive", episodes, cfg.env)
         rows.append(_row(run, "greedy_pursuit vs its target", TRAINING, target, evasive))
+    tmp = cache.with_suffix(".tmp")
+    tmp.write_text(json.dumps({"key": key, "rows": rows}, indent=1))
+    tmp.replace(cache)
     return rows
 
 

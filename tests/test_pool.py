@@ -115,3 +115,23 @@ def test_every_side_keeps_a_world_of_its_own():
     assert cfg.pool_worlds == 0  # (2 - 0 - 1) // 2: no room for a pair
     assert TrainConfig(target="evasive", pool_fraction=0.25).pool_worlds == 0
     assert TrainConfig(pool_fraction=0.125).pool_worlds == 4  # beside 8 + 8 sparring worlds
+
+
+def test_a_checkpoint_older_than_a_field_takes_its_default(tmp_path):
+    """A field added after a checkpoint was written counts as its default there (the
+    behaviour before it existed); a real difference is still refused."""
+    from needsrl.training.checkpoint import load_checkpoint, save_checkpoint
+
+    cfg = small()
+    t = Trainer(cfg, tmp_path)
+    t.run(progress=False)
+    t.close()
+    data = load_checkpoint(tmp_path / "checkpoint.pt", kind="resume")
+    for field in ("pool_fraction", "pool_every", "pool_size"):
+        del data["config"][field]
+    del data["config"]["env"]["target_knows_pursuers"]
+    data.pop("format")
+    save_checkpoint(tmp_path / "checkpoint.pt", data)
+    Trainer(cfg, tmp_path, resume=True).close()
+    with pytest.raises(InputError, match="differs in pool_size"):
+        Trainer(apply_overrides(cfg, {"pool_size": 3}), tmp_path, resume=True)

@@ -77,12 +77,24 @@ def config_differences(a: dict, b: dict, prefix: str = "") -> list[str]:
     return out
 
 
+def with_defaults(saved: dict, defaults: dict) -> dict:
+    """``saved`` (a config dict) with the fields it lacks taken from ``defaults``: a field
+    added after a checkpoint was written defaults to the behaviour before it existed."""
+    out = dict(saved)
+    for k, v in defaults.items():
+        if k not in out:
+            out[k] = v
+        elif isinstance(v, dict) and isinstance(out[k], dict):
+            out[k] = with_defaults(out[k], v)
+    return out
+
+
 def check_belongs(
     ckpt: dict[str, Any], config: dict, source: str | Path, against: str, ignore: tuple = ()
 ) -> None:
     """Refuse ``ckpt`` unless this version wrote it and its config equals ``config`` (a
     config dict, ``against`` names where it came from) but for the dotted names in
-    ``ignore``."""
+    ``ignore``. Fields the checkpoint's config lacks count as their defaults."""
     from needsrl import __version__  # local: the package imports this module
 
     if ckpt["version"] != __version__:
@@ -90,7 +102,9 @@ def check_belongs(
             f"{source}: written by needsrl {ckpt['version']}, this is {__version__}; "
             "train the run again"
         )
-    diff = [d for d in config_differences(ckpt["config"], config) if d not in ignore]
+    defaults = {k: v for k, v in to_dict(TrainConfig()).items() if k in config}
+    saved = with_defaults(ckpt["config"], defaults)
+    diff = [d for d in config_differences(saved, config) if d not in ignore]
     if diff:
         raise InputError(
             f"{source}: its config differs in {', '.join(diff)} from {against}"

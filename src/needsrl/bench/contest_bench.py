@@ -23,7 +23,7 @@ import numpy as np
 from scipy import stats
 
 from needsrl.bench.env_bench import machine
-from needsrl.configs import apply_overrides
+from needsrl.configs import apply_overrides, to_dict
 from needsrl.experiments.evaluate import evaluate_run, evaluate_scripted, load_run
 from needsrl.policies import TARGET_POLICIES
 
@@ -36,6 +36,18 @@ LAYOUT_FAMILIES: dict[str, dict[str, Any]] = {
 arena; a 60 m arena at the same obstacle density; nearly every block tall and larger."""
 
 TRAINING = "training layouts"
+
+
+_SCRIPTED: dict[str, dict[str, Any]] = {}
+"""The scripted team's results by (target, episodes, world): the same for every run of a
+world, so scored once per process."""
+
+
+def _scripted(target: str, episodes: int, env: Any) -> dict[str, Any]:
+    key = json.dumps([target, episodes, to_dict(env)], sort_keys=True)
+    if key not in _SCRIPTED:
+        _SCRIPTED[key] = evaluate_scripted("greedy_pursuit", target, episodes, env)
+    return _SCRIPTED[key]
 
 
 def contest_results(run: Path, episodes: int) -> list[dict[str, Any]]:
@@ -59,11 +71,11 @@ def contest_results(run: Path, episodes: int) -> list[dict[str, Any]]:
                 continue  # the unseen families: against evasive only (the slowest to run)
             learned = evaluate_run(run, episodes, target, env_overrides=overrides)
             env = apply_overrides(cfg.env, overrides) if overrides else cfg.env
-            scripted = evaluate_scripted("greedy_pursuit", target, episodes, env)
+            scripted = _scripted(target, episodes, env)
             rows.append(_row(run, f"team vs {target}", world, learned, scripted))
     if cfg.target in ("learn", "frozen"):
         target = evaluate_run(run, episodes, team="greedy_pursuit")
-        evasive = evaluate_scripted("greedy_pursuit", "evasive", episodes, cfg.env)
+        evasive = _scripted("evasive", episodes, cfg.env)
         rows.append(_row(run, "greedy_pursuit vs its target", TRAINING, target, evasive))
     tmp = cache.with_suffix(".tmp")
     tmp.write_text(json.dumps({"key": key, "rows": rows}, indent=1))

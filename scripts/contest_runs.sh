@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The training runs behind BENCHMARKS.md's issue-9 section, resumable: a finished run is
 # skipped, an interrupted one resumes exactly. Usage: scripts/contest_runs.sh LANE [OUT]
-# (lanes a and b split the runs; run both side by side, one torch thread each; c: the rest).
+# (lanes a and b split the runs; run both side by side, one torch thread each; c and d: the rest).
 set -euo pipefail
 lane=${1:?lane a or b}
 out=${2:-runs/i9}
@@ -20,10 +20,11 @@ declare -A runs=(
   [league-s1]="seed=1 sparring_fraction=0 target_sparring_fraction=0 pool_fraction=0.25"
 )
 case $lane in
-  a) order="default-s7 default-s1 default-s2 league-s7 oracle-s7 control-s7" ;;
+  a) order="default-s7 default-s1 default-s2 league-s7" ;;
   b) order="selfplay-s7 selfplay-s1 selfplay-s2 occluded-s1 occluded-s7" ;;
-  c) order="occluded-s2 league-s1" ;;
-  *) echo "lane: a, b or c" >&2; exit 2 ;;
+  c) order="occluded-s2 oracle-s7" ;;
+  d) order="league-s1 control-s7" ;;
+  *) echo "lane: a, b, c or d" >&2; exit 2 ;;
 esac
 for name in $order; do
   dir=$out/$name

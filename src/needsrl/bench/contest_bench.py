@@ -93,7 +93,16 @@ def _row(run: Path, match: str, world: str, learned: dict, scripted: dict) -> di
         "team_return": learned["team_return"],
         "scripted_success": scripted["success_rate"],
         "scripted_return": scripted["team_return"],
+        "ugv_sees": learned["in_view_fraction"]["ugv_0"],
+        "uav_sees": learned["in_view_fraction"]["uav_0"],
     }
+
+
+def _sees(row: dict[str, Any]) -> str:
+    """``UAV / UGV`` in-view fractions (rows scored before they were kept: a dash)."""
+    if "ugv_sees" not in row:
+        return "-"
+    return f"{row['uav_sees']:.3f} / {row['ugv_sees']:.3f}"
 
 
 def mean_interval(values: list[float], seed: int = 0) -> str:
@@ -118,12 +127,14 @@ def run_contest_bench(runs: list[Path], episodes: int = 100) -> str:
         "checkpoint. Scripted: the greedy_pursuit team on the same episodes (for the target's "
         "row: greedy_pursuit vs evasive).",
         "",
-        "| run | match | layouts | success | team return | scripted success | scripted return |",
-        "|---|---|---|---:|---:|---:|---:|",
+        "| run | match | layouts | success | team return | UAV / UGV see the target | "
+        "scripted success | scripted return |",
+        "|---|---|---|---:|---:|---:|---:|---:|",
     ]
     lines += [
         f"| {r['run']} | {r['match']} | {r['layouts']} | {r['success']:.2f} | "
-        f"{r['team_return']:.1f} | {r['scripted_success']:.2f} | {r['scripted_return']:.1f} |"
+        f"{r['team_return']:.1f} | {_sees(r)} | "
+        f"{r['scripted_success']:.2f} | {r['scripted_return']:.1f} |"
         for r in results
     ]
     cells: dict[tuple[str, str, str], list[dict]] = defaultdict(list)

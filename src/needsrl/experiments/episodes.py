@@ -118,6 +118,8 @@ class EpisodeLog:
     tracked_fraction: list[float] = field(default_factory=list)
     returns: dict[str, list[float]] = field(default_factory=dict)
     """Per agent of the env, one return per episode."""
+    in_view: dict[str, list[float]] = field(default_factory=dict)
+    """Per team robot, the fraction of each episode's steps in which it saw the target."""
 
     def summary(self) -> dict[str, Any]:
         """Means over the episodes: success, tracked fraction, team and per-agent returns."""
@@ -129,6 +131,7 @@ class EpisodeLog:
             "tracked_fraction": float(np.mean(self.tracked_fraction)),
             "team_return": float(np.mean(team_returns)),
             "returns": {a: float(np.mean(r)) for a, r in self.returns.items()},
+            "in_view_fraction": {a: float(np.mean(v)) for a, v in self.in_view.items()},
         }
 
 
@@ -147,19 +150,25 @@ def play_episodes(
     if not isinstance(episodes, int) or isinstance(episodes, bool) or episodes < 1:
         raise InputError(f"episodes: got {episodes!r}; allowed: an integer >= 1")
     n, agents = env.num_envs, env.possible_agents
-    log = EpisodeLog(returns={a: [] for a in agents})
+    team = [a for a in TEAM if a in agents]
+    log = EpisodeLog(returns={a: [] for a in agents}, in_view={a: [] for a in team})
     played = 0
     while played < episodes:
         batch_seed = seed + played
         obs, _ = env.reset(seed=batch_seed)
         actor.reset(env, batch_seed)
         total = {a: np.zeros(n) for a in agents}
+        seen = {a: np.zeros(n) for a in team}
+        steps = 0
         while True:
             obs, rewards, _, truncations, infos = env.step(actor(obs))
             if on_step is not None:
                 on_step(env, rewards, infos)
             for a in agents:
                 total[a] += rewards[a]
+            for a in team:
+                seen[a] += infos[a]["in_view"]
+            steps += 1
             if truncations[agents[0]].all():
                 break
         take = min(n, episodes - played)
@@ -168,5 +177,7 @@ def play_episodes(
         log.tracked_fraction += final["tracked_fraction"][:take].tolist()
         for a in agents:
             log.returns[a] += total[a][:take].tolist()
+        for a in team:
+            log.in_view[a] += (seen[a][:take] / steps).tolist()
         played += take
     return log

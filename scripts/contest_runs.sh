@@ -22,8 +22,8 @@ declare -A runs=(
 case $lane in
   a) order="default-s7 default-s1 default-s2 league-s7" ;;
   b) order="selfplay-s7 selfplay-s1 selfplay-s2 occluded-s1 occluded-s7" ;;
-  c) order="occluded-s2 oracle-s7" ;;
-  d) order="league-s1 control-s7" ;;
+  c) order="occluded-s2 control-s7" ;;
+  d) order="league-s1 oracle-s7" ;;
   *) echo "lane: a, b, c or d" >&2; exit 2 ;;
 esac
 for name in $order; do

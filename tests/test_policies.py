@@ -16,6 +16,7 @@ from needsrl import TARGET, TEAM, UAV, UGV, EnvConfig, make_env, make_vector_env
 from needsrl.policies import (
     POLICIES,
     Evasive,
+    Flee,
     GreedyPursuit,
     Intercept,
     RandomWalk,
@@ -23,6 +24,7 @@ from needsrl.policies import (
     make_policy,
     reset_policy,
 )
+from needsrl.policies.scripted import full_speed
 
 EPISODES = 30
 
@@ -262,6 +264,7 @@ def test_make_policy_names_and_errors():
         "evasive",
         "greedy_pursuit",
         "intercept",
+        "flee",
     }
     classes = {
         "random_walk": RandomWalk,
@@ -269,6 +272,7 @@ def test_make_policy_names_and_errors():
         "evasive": Evasive,
         "greedy_pursuit": GreedyPursuit,
         "intercept": Intercept,
+        "flee": Flee,
     }
     for name, cls in classes.items():
         assert isinstance(make_policy(name), cls)
@@ -301,6 +305,7 @@ def test_make_policy_names_and_errors():
         ("to_destination", UGV),
         ("greedy_pursuit", TARGET),
         ("intercept", TARGET),
+        ("flee", UAV),
     ],
 )
 def test_policy_rejects_robot_it_cannot_drive(name, agent):
@@ -319,6 +324,7 @@ DRIVES = {
     "evasive": (TARGET,),
     "greedy_pursuit": TEAM,
     "intercept": TEAM,
+    "flee": (TARGET,),
 }
 
 
@@ -438,4 +444,13 @@ def test_intercept_leads_a_moving_target_and_matches_greedy_on_a_still_one():
     lead = min(6.0 / moving.config.uav.max_speed, intercept.max_lead)  # 1.71 s, capped
     np.testing.assert_allclose(intercept.goal(moving, UAV), [6.0, 2.0 * lead])
     assert intercept(moving, UAV)[1] > 0.3 and abs(greedy(moving, UAV)[1]) < 1e-6
+    env.close()
+
+
+def test_flee_runs_directly_away_from_the_ugv_in_the_open():
+    env = make_env(n_obstacles=0)
+    env.reset(seed=0)
+    env.core.pos[0] = [[0.0, 0.0], [-2.0, 0.0], [1.0, 1.0]]
+    action = Flee()(env.world_state(), TARGET)
+    np.testing.assert_allclose(action, full_speed(np.array([3.0, 1.0])), atol=1e-6)
     env.close()

@@ -25,7 +25,6 @@ from scipy import stats
 from needsrl.bench.env_bench import machine
 from needsrl.configs import apply_overrides, to_dict
 from needsrl.experiments.evaluate import evaluate_run, evaluate_scripted, load_run
-from needsrl.policies import TARGET_POLICIES
 
 LAYOUT_FAMILIES: dict[str, dict[str, Any]] = {
     "dense": {"n_obstacles": 28},
@@ -36,6 +35,8 @@ LAYOUT_FAMILIES: dict[str, dict[str, Any]] = {
 arena; a 60 m arena at the same obstacle density; nearly every block tall and larger."""
 
 TRAINING = "training layouts"
+TARGETS = ("evasive", "random_walk", "to_destination")
+"""The scripted targets a team is scored against (``flee`` is a bound, not an opponent)."""
 
 
 _SCRIPTED: dict[str, dict[str, Any]] = {}
@@ -66,7 +67,7 @@ def contest_results(run: Path, episodes: int) -> list[dict[str, Any]]:
     rows = []
     worlds = {TRAINING: {}} | LAYOUT_FAMILIES
     for world, overrides in worlds.items():
-        for target in TARGET_POLICIES:
+        for target in TARGETS:
             if world != TRAINING and target != "evasive":
                 continue  # the unseen families: against evasive only (the slowest to run)
             learned = evaluate_run(run, episodes, target, env_overrides=overrides)

@@ -1,5 +1,5 @@
 """Scripted policies for any robot (random_walk, to_destination, evasive, greedy_pursuit,
-intercept).
+intercept, flee).
 
 An env driving the target (``target_policy``) holds one policy per world: a name or a class
 (e.g. ``Evasive``) builds a fresh instance for each; a callable instance (e.g.
@@ -15,6 +15,7 @@ from needsrl.policies.scripted import (
     TARGET_POLICIES,
     TEAM_POLICIES,
     Evasive,
+    Flee,
     GreedyPursuit,
     Intercept,
     Policy,
@@ -29,6 +30,7 @@ __all__ = [
     "TARGET_POLICIES",
     "TEAM_POLICIES",
     "Evasive",
+    "Flee",
     "GreedyPursuit",
     "Intercept",
     "Policy",

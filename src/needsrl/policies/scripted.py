@@ -218,6 +218,24 @@ class Evasive:
         return np.clip(full_speed(v), -1.0, 1.0).astype(np.float32)
 
 
+class Flee:
+    """Run from the UGV at full speed, walls and obstacles repelling (target only).
+
+    Privileged like every script: a bound on what plain flight from the ground pursuer
+    buys (the UAV is faster and sees farther, so it is not fled from).
+    """
+
+    def reset(self, rng: np.random.Generator) -> None:
+        """Nothing to reset: it keeps no state."""
+
+    def __call__(self, state: WorldState, agent: str) -> np.ndarray:
+        if agent != TARGET:
+            raise InputError(f"flee drives {TARGET!r} only, not {agent!r}")
+        away = _unit(state.positions[agent] - state.positions[TEAM[1]])
+        v = away + 2.0 * avoidance(state, agent)
+        return np.clip(full_speed(v), -1.0, 1.0).astype(np.float32)
+
+
 class GreedyPursuit:
     """Head for the target's current position, stopping at the best tracking distance d*.
 
@@ -285,6 +303,7 @@ POLICIES: dict[str, Callable[[], Policy]] = {
     "random_walk": RandomWalk,
     "to_destination": ToDestination,
     "evasive": Evasive,
+    "flee": Flee,
     "greedy_pursuit": GreedyPursuit,
     "intercept": Intercept,
 }

@@ -56,10 +56,11 @@ def test_world_kinds_and_the_columns_each_side_learns_from(tmp_path):
 
 
 def test_the_target_spars_with_intercept_and_is_scored_by_greedy_pursuit():
-    cfg = TrainConfig()
+    cfg = TrainConfig(target_sparring_fraction=0.25)
+    assert TrainConfig().target_sparring_worlds == 0  # off by default (BENCHMARKS.md)
     assert (cfg.sparring_worlds, cfg.target_sparring_worlds) == (8, 8)
-    assert TrainConfig(target="evasive").target_sparring_worlds == 0
-    assert TrainConfig(num_envs=1).target_sparring_worlds == 0  # the team keeps its world
+    assert TrainConfig(target="evasive", target_sparring_fraction=0.25).target_sparring_worlds == 0
+    assert TrainConfig(num_envs=1, target_sparring_fraction=0.25).target_sparring_worlds == 0
     both = TrainConfig(num_envs=2, sparring_fraction=0.5, target_sparring_fraction=0.5)
     assert (both.sparring_worlds, both.target_sparring_worlds) == (1, 1)  # no self-play
     # Scored by greedy_pursuit (evaluate --team, bench contest), trained against another.

@@ -114,7 +114,8 @@ def test_every_side_keeps_a_world_of_its_own():
     )
     assert cfg.pool_worlds == 0  # (2 - 0 - 1) // 2: no room for a pair
     assert TrainConfig(target="evasive", pool_fraction=0.25).pool_worlds == 0
-    assert TrainConfig(pool_fraction=0.125).pool_worlds == 4  # beside 8 + 8 sparring worlds
+    both = TrainConfig(pool_fraction=0.125, target_sparring_fraction=0.25)
+    assert both.pool_worlds == 4  # beside 8 + 8 sparring worlds
 
 
 def test_a_checkpoint_older_than_a_field_takes_its_default(tmp_path):

@@ -97,10 +97,10 @@ def _timed_updates(cfg: TrainConfig, updates: int) -> list[dict[str, float]]:
 
 def run_train_bench(updates: int = 8) -> str:
     """Throughput of ``updates`` default-config updates after one warm-up update, beside
-    the previous default (no target sparring worlds, needsrl 0.2) in the same run."""
+    the same with a quarter of the worlds sparring against the scripted team, in one run."""
     cfg = TrainConfig()
     history = _timed_updates(cfg, updates)
-    before = _timed_updates(apply_overrides(cfg, {"target_sparring_fraction": 0.0}), updates)
+    before = _timed_updates(apply_overrides(cfg, {"target_sparring_fraction": 0.25}), updates)
     env_s = sum(h["perf/env_seconds"] for h in history)
     inf_s = sum(h["perf/inference_seconds"] for h in history)
     spar_s = sum(h["perf/sparring_seconds"] for h in history)
@@ -135,9 +135,9 @@ def run_train_bench(updates: int = 8) -> str:
         f"| time in the sparring worlds' scripted sides ({cfg.sparring_worlds} + "
         f"{cfg.target_sparring_worlds} worlds) | {spar_s / total:.0%} |",
         f"| time in PPO updates (3 robots) | {upd_s / total:.0%} |",
-        f"| agent-steps/s without target sparring worlds (the 0.2 default), same run | "
+        f"| agent-steps/s with target_sparring_fraction=0.25 (intercept), same run | "
         f"{robots * steps / total_before:,.0f} |",
-        f"| default / 0.2 default | {total_before / total:.2f} |",
+        f"| with / without target sparring | {total / total_before:.2f} |",
         "",
         f"Machine-speed yardstick: {yardstick}.",
         "",

@@ -38,8 +38,8 @@ class TrainConfig:
     """With target learn: the fraction of worlds where the scripted sparring_policy drives the target instead (at least one world is left to the learning target); the team trains in all worlds, the target only in its own. Blind to the UAV overhead, the learning target stays passive for long, and a team that only meets it never learns to pursue (BENCHMARKS.md); 0 is pure self-play."""
     sparring_policy: str = "evasive"
     """The scripted target of the sparring worlds (a policy name)."""
-    target_sparring_fraction: float = 0.25
-    """With target learn: the fraction of worlds where the scripted target_sparring_policy drives UAV and UGV instead (the mirror of sparring_fraction); the target trains in them, the team does not. Against a learning team alone the target meets no pursuit worth evading early on and learns none (BENCHMARKS.md); 0 turns them off (pure self-play needs both fractions 0)."""
+    target_sparring_fraction: float = 0.0
+    """With target learn: the fraction of worlds where the scripted target_sparring_policy drives UAV and UGV instead (the mirror of sparring_fraction); the target trains in them, the team does not. Off by default: at 0.25 against intercept the learned target learned intercept's weakness and evaded the held-out greedy_pursuit worse than without (BENCHMARKS.md, issue 9)."""
     pool_fraction: float = 0.0
     """Fictitious self-play (training/pool.py): with target learn, this fraction of worlds plays the learning team against a frozen past target, and as many the learning target against a frozen past team; 0: off."""
     pool_every: int = 10

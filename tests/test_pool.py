@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-from test_ppo import _metrics, small
+from test_ppo import small
 
 from needsrl.configs import InputError, apply_overrides
 from needsrl.training.config import TrainConfig
@@ -74,21 +74,15 @@ def test_the_pool_keeps_the_newest_snapshots(tmp_path):
     t.close()
 
 
-def test_a_resumed_run_with_a_pool_matches_an_uninterrupted_one(tmp_path):
-    cfg = pool_config(torch_threads=1, checkpoint_every=1, pool_size=3)
-    full = Trainer(cfg, tmp_path / "full")
-    full.run(progress=False)
-    full.close()
-    half = Trainer(
-        apply_overrides(cfg, {"total_env_steps": cfg.env_steps_per_update}), tmp_path / "half"
-    )
-    half.run(progress=False)
-    half.close()
-    resumed = Trainer(cfg, tmp_path / "half", resume=True)
-    assert len(resumed.opponents.snapshots) == 2  # restored from the checkpoint
-    resumed.run(progress=False)
+def test_a_resume_restores_the_pools_snapshots(tmp_path):
+    cfg = pool_config(pool_size=3)
+    half = apply_overrides(cfg, {"total_env_steps": cfg.env_steps_per_update})
+    first = Trainer(half, tmp_path)
+    first.run(progress=False)
+    first.close()
+    resumed = Trainer(cfg, tmp_path, resume=True)
+    assert len(resumed.opponents.snapshots) == 2  # the initial networks and update 1's
     resumed.close()
-    assert _metrics(tmp_path / "full") == _metrics(tmp_path / "half")
 
 
 @pytest.mark.parametrize(

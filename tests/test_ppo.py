@@ -171,12 +171,17 @@ def test_parallel_updates_are_deterministic_and_match_sequential_ones(tmp_path):
 
 @pytest.mark.parametrize(
     "sparring",
-    [{}, {"num_envs": 4, "sparring_fraction": 0.25, "target_sparring_fraction": 0.25}],
-    ids=["self-play", "both-sparring-kinds"],
+    [
+        {},
+        {"num_envs": 4, "sparring_fraction": 0.25, "target_sparring_fraction": 0.25},
+        {"num_envs": 8, "sparring_fraction": 0.0, "pool_fraction": 0.25, "pool_every": 1},
+    ],
+    ids=["self-play", "both-sparring-kinds", "opponent-pool"],
 )
 def test_resumed_run_matches_uninterrupted(tmp_path, sparring):
     # The scripted sides of sparring worlds keep per-episode state (cost fields): updates
-    # end on episode boundaries, so a resume restarts them exactly as the run did.
+    # end on episode boundaries, so a resume restarts them exactly as the run did. The
+    # pool's snapshots come back from the checkpoint, and its draws from the seed.
     cfg = small(torch_threads=1, checkpoint_every=1, **sparring)
     full = Trainer(cfg, tmp_path / "full")
     full.run(progress=False)

@@ -70,6 +70,11 @@ class SparringWorlds:
         """The worlds whose data ``agent``'s PPO learns from: those where its network plays."""
         return _columns(self.learned if agent == TARGET else self.team_learns)
 
+    def count(self, agent: str) -> int:
+        """How many worlds ``agent``'s PPO learns from."""
+        mask = self.learned if agent == TARGET else self.team_learns
+        return int(mask.sum())
+
     def override(
         self,
         actions: dict[str, np.ndarray],

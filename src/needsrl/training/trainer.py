@@ -121,7 +121,7 @@ class Trainer:
         self.logger.truncate(self.update)
         self.states = self.agents.initial_states(n)
         self.starts = torch.ones(n)  # [N]: 1 where the observation starts an episode
-        width = {a: len(np.arange(n)[self.columns[a]]) for a in self.trained}
+        width = {a: self.worlds.count(a) for a in self.trained}
         self.buffers = {
             a: RobotRollout.allocate(
                 spaces[a],

@@ -65,7 +65,18 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
         if not args.runs:
             raise InputError("--runs: required for bench contest (one or more run folders)")
-        print(run_contest_bench(args.runs, episodes=args.episodes))
+        print(run_contest_bench(args.runs, episodes=args.episodes or 100))
+    elif args.what == "evasion-bound":
+        from needsrl.bench.evasion_bound import run_evasion_bound
+
+        print(
+            run_evasion_bound(
+                episodes=args.episodes or 20,
+                scenario=args.scenario,
+                team=args.team,
+                iterations=args.iterations,
+            )
+        )
     elif args.what == "learn":
         from needsrl.bench.train_bench import run_learn_bench
 
@@ -281,10 +292,16 @@ def build_parser() -> argparse.ArgumentParser:
     b = sub.add_parser(
         "bench", help="env speed, map/Bullet agreement, training speed, learning (BENCHMARKS.md)"
     )
-    b.add_argument("what", choices=["env", "maps", "train", "learn", "contest"])
+    b.add_argument("what", choices=["env", "maps", "train", "learn", "contest", "evasion-bound"])
     b.add_argument("--runs", type=Path, nargs="+", help="run folders to score (contest)")
-    b.add_argument("--scenario", default="paper", help="paper or occluded (learn)")
-    b.add_argument("--episodes", type=_positive, default=100, help="episodes per cell (contest)")
+    b.add_argument("--scenario", default="paper", help="paper or occluded (learn, evasion-bound)")
+    b.add_argument(
+        "--episodes", type=_positive, help="episodes per cell (contest: 100, evasion-bound: 20)"
+    )
+    b.add_argument("--team", default="greedy_pursuit", help="scripted team (evasion-bound)")
+    b.add_argument(
+        "--iterations", type=_positive, default=25, help="search iterations (evasion-bound)"
+    )
     b.add_argument("--updates", type=_positive, default=8, help="timed PPO updates (train)")
     b.add_argument("--minutes", type=float, default=30.0, help="training budget (learn)")
     b.add_argument(

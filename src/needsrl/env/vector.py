@@ -226,6 +226,13 @@ class VectorTrackingEnv:
             raise NotImplementedError("world_state needs the in-process vector env (workers=0)")
         return self._core.world_state(index)
 
+    def applied_actions(self) -> np.ndarray:
+        """The actions ``[num_envs, 3, 2]`` of the last step as applied (clipped, with a
+        scripted target's own), robots in ``ROBOTS`` order (in-process only)."""
+        if self._core is None:
+            raise NotImplementedError("applied_actions needs the in-process vector env")
+        return self._core.last_action.copy()
+
     def render_frame(self, index: int = 0) -> np.ndarray:
         """World ``index`` as an RGB frame ``[H, W, 3]`` with its trails (in-process only)."""
         if self._core is None:

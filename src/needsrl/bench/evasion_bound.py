@@ -1,0 +1,227 @@
+"""``needsrl bench evasion-bound``: how low any target, even an all-knowing one, can hold a
+scripted team's return.
+
+A scripted team such as ``greedy_pursuit`` is a deterministic function of the world state,
+and so is the world (Bullet, fixed step): given an episode's start, the whole episode is a
+function of the target's action sequence alone. So for each evaluation episode this search
+looks for the target action sequence that minimises the team's return, with every privilege
+a learned target lacks: it knows the layout, the team's policy and the future. Whatever it
+finds is an upper bound on the lowest team return any target can hold that team to on that
+episode; if the bound sits above a bar, no target policy, with any sensing, meets it there.
+
+The search is the cross-entropy method over open-loop sequences ``[T, 2]``: candidates are
+the current mean plus Gaussian noise held for ``hold`` steps (smooth manoeuvres, a smaller
+search), the best ``elite`` fraction sets the next mean and spread, and the best sequence
+found so far always stays in the population. The scripted targets' own action sequences on
+the episode (recorded closed-loop, then replayed open-loop to the same return) are played
+first, so the bound is never worse than the best script.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import stats
+
+from needsrl.bench.env_bench import machine
+from needsrl.configs import InputError
+from needsrl.env.vector import VectorTrackingEnv
+from needsrl.experiments.episodes import ScriptedTeam
+from needsrl.experiments.evaluate import EVAL_SEED
+from needsrl.policies import TEAM_POLICIES
+from needsrl.world.config import ROBOTS, TARGET, TEAM, UGV, EnvConfig
+
+SCRIPTS = ("evasive", "flee", "to_destination", "random_walk")
+"""Scripted targets whose sequences seed the search (and are reported beside it)."""
+
+
+@dataclass(frozen=True)
+class Rollouts:
+    """Outcomes of ``P`` target sequences on one episode, one entry per sequence."""
+
+    team_return: np.ndarray
+    returns: dict[str, np.ndarray]
+    """Per team robot."""
+    success: np.ndarray
+    ugv_in_view: np.ndarray
+    """Fraction of steps in which the UGV saw the target."""
+
+
+def _episode_env(config: EnvConfig, worlds: int, seed: int) -> tuple[VectorTrackingEnv, dict]:
+    """An env of ``worlds`` worlds (target acting) and the start of episode ``seed``."""
+    env = VectorTrackingEnv(config, worlds, target_policy=None, autoreset=False)
+    env.reset(seed=seed)
+    return env, env.episode_starts()[0]
+
+
+def play_sequences(
+    env: VectorTrackingEnv, start: dict, team: str, sequences: np.ndarray
+) -> Rollouts:
+    """Play target action sequences ``[P, T, 2]`` (``P`` = the env's worlds) from ``start``
+    against a scripted team; every world replays the same episode start."""
+    n, steps = env.num_envs, env.config.max_steps
+    if sequences.shape != (n, steps, 2):
+        raise InputError(f"sequences: got shape {sequences.shape}; expected {(n, steps, 2)}")
+    obs, _ = env.replay_episode_starts([start] * n)
+    actor = ScriptedTeam(team)
+    actor.reset(env, 0)  # scripted team policies draw nothing at random (checked by a test)
+    totals = {a: np.zeros(n) for a in TEAM}
+    seen = np.zeros(n)
+    for t in range(steps):
+        actions = actor(obs)
+        actions[TARGET] = sequences[:, t]
+        obs, rewards, _, truncations, infos = env.step(actions)
+        for a in TEAM:
+            totals[a] += rewards[a]
+        seen += infos[UGV]["in_view"]
+    final = infos["final_info"][TEAM[0]]
+    return Rollouts(
+        team_return=sum(totals.values()),
+        returns=totals,
+        success=np.asarray(final["success"], bool),
+        ugv_in_view=seen / steps,
+    )
+
+
+def record_script(config: EnvConfig, seed: int, team: str, target: str) -> np.ndarray:
+    """The actions ``[T, 2]`` a scripted target takes, closed-loop, in episode ``seed``."""
+    env = VectorTrackingEnv(config, 1, target_policy=target, autoreset=False)
+    try:
+        obs, _ = env.reset(seed=seed)
+        actor = ScriptedTeam(team)
+        actor.reset(env, 0)
+        out = np.zeros((config.max_steps, 2))
+        for t in range(config.max_steps):
+            obs, *_ = env.step(actor(obs))
+            out[t] = env.applied_actions()[0, ROBOTS.index(TARGET)]
+        return out
+    finally:
+        env.close()
+
+
+@dataclass(frozen=True)
+class EpisodeBound:
+    """One episode: each script's team return and the lowest the search found."""
+
+    seed: int
+    scripts: dict[str, float]
+    bound: Rollouts
+    """The best sequence's outcome (entries of length 1)."""
+    sequence: np.ndarray
+
+
+def search_episode(
+    config: EnvConfig,
+    seed: int,
+    team: str = "greedy_pursuit",
+    population: int = 64,
+    iterations: int = 25,
+    hold: int = 10,
+    elite: float = 0.125,
+    rng_seed: int = 0,
+) -> EpisodeBound:
+    """Cross-entropy search for the target sequence of lowest team return in one episode.
+
+    The search starts broad (mean 0, spread 1: any heading at any speed); starting at a
+    script's sequence instead stays near it (measured: no gain over 15 iterations).
+    """
+    if team not in TEAM_POLICIES:
+        raise InputError(f"team: got {team!r}; allowed: one of {TEAM_POLICIES}")
+    for name, value, low in (
+        ("population", population, len(SCRIPTS)),
+        ("iterations", iterations, 1),
+        ("hold", hold, 1),
+    ):
+        if isinstance(value, bool) or not isinstance(value, int) or value < low:
+            raise InputError(f"{name}: got {value!r}; allowed: an integer >= {low}")
+    if not 0 < elite < 1:
+        raise InputError(f"elite: got {elite!r}; allowed: a fraction in (0, 1)")
+    steps = config.max_steps
+    rng = np.random.default_rng([rng_seed, seed])
+    scripted = np.stack([record_script(config, seed, team, s) for s in SCRIPTS])
+    env, start = _episode_env(config, population, seed)
+    try:
+        padded = np.concatenate([scripted, np.repeat(scripted[:1], population - len(SCRIPTS), 0)])
+        first = play_sequences(env, start, team, padded).team_return[: len(SCRIPTS)]
+        scripts = {s: float(first[i]) for i, s in enumerate(SCRIPTS)}
+        best, best_seq = float(first.min()), scripted[int(first.argmin())]
+        mean, spread = np.zeros((steps, 2)), np.ones((steps, 2))
+        knots = -(-steps // hold)
+        n_elite = max(2, int(round(elite * population)))
+        for _ in range(iterations):
+            noise = np.repeat(rng.standard_normal((population, knots, 2)), hold, axis=1)
+            cand = np.clip(mean + spread * noise[:, :steps], -1.0, 1.0)
+            cand[0] = best_seq  # elitism: the best so far is never lost
+            out = play_sequences(env, start, team, cand)
+            order = np.argsort(out.team_return, kind="stable")
+            if out.team_return[order[0]] < best:
+                best, best_seq = float(out.team_return[order[0]]), cand[order[0]].copy()
+            elites = cand[order[:n_elite]]
+            mean, spread = elites.mean(0), np.maximum(elites.std(0), 0.05)
+        final = play_sequences(env, start, team, np.repeat(best_seq[None], population, 0))
+    finally:
+        env.close()
+    first_world = slice(0, 1)
+    return EpisodeBound(
+        seed=seed,
+        scripts=scripts,
+        bound=Rollouts(
+            team_return=final.team_return[first_world],
+            returns={a: r[first_world] for a, r in final.returns.items()},
+            success=final.success[first_world],
+            ugv_in_view=final.ugv_in_view[first_world],
+        ),
+        sequence=best_seq,
+    )
+
+
+def _interval(x: np.ndarray) -> str:
+    ci = stats.bootstrap(
+        (x,), np.mean, n_resamples=10_000, method="percentile", random_state=0
+    ).confidence_interval
+    return f"{x.mean():.1f} [{ci.low:.1f}, {ci.high:.1f}]"
+
+
+def run_evasion_bound(
+    episodes: int = 20,
+    scenario: str = "paper",
+    team: str = "greedy_pursuit",
+    population: int = 64,
+    iterations: int = 25,
+) -> str:
+    """The bound over the first ``episodes`` evaluation episodes, as a markdown report."""
+    config = EnvConfig.preset(scenario)
+    rows = [
+        search_episode(config, EVAL_SEED + e, team, population, iterations) for e in range(episodes)
+    ]
+    bound = np.array([r.bound.team_return[0] for r in rows])
+    lines = [
+        f"Machine: {machine()}",
+        "",
+        f"Scenario {scenario}, team {team}, evaluation episodes {EVAL_SEED:,} to "
+        f"{EVAL_SEED + episodes - 1:,}; cross-entropy search, population {population}, "
+        f"{iterations} iterations ({population * iterations * config.max_steps:,} env-steps "
+        "per episode).",
+        "",
+        "| target | team return, mean [95% bootstrap over episodes] |",
+        "|---|---:|",
+    ]
+    for s in SCRIPTS:
+        lines.append(f"| {s} | {_interval(np.array([r.scripts[s] for r in rows]))} |")
+    lines.append(f"| search (all-knowing, open-loop) | {_interval(bound)} |")
+    half = np.array([r.scripts["evasive"] for r in rows]) / 2
+    parts = {a: np.array([r.bound.returns[a][0] for r in rows]) for a in TEAM}
+    lines += [
+        "",
+        f"Episodes whose bound meets half of evasive's return there: "
+        f"{int((bound <= half).sum())} of {episodes}; half of evasive's mean: {half.mean():.1f}.",
+        "Bound's return per robot: "
+        + ", ".join(f"{a} {v.mean():.1f}" for a, v in parts.items())
+        + f"; success {np.mean([r.bound.success[0] for r in rows]):.2f}; the UGV sees the "
+        f"target {np.mean([r.bound.ugv_in_view[0] for r in rows]):.1%} of the steps.",
+    ]
+    return "\n".join(lines)
+
+
+__all__ = ["SCRIPTS", "play_sequences", "record_script", "run_evasion_bound", "search_episode"]

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy import stats
+from tqdm import tqdm
 
 from needsrl.bench.env_bench import machine
 from needsrl.configs import InputError
@@ -43,6 +44,8 @@ class Rollouts:
     team_return: np.ndarray
     returns: dict[str, np.ndarray]
     """Per team robot."""
+    target_return: np.ndarray
+    """The target's own return (Eq. 7), which its PPO maximises; not only ``-team_return``."""
     success: np.ndarray
     ugv_in_view: np.ndarray
     """Fraction of steps in which the UGV saw the target."""
@@ -66,19 +69,20 @@ def play_sequences(
     obs, _ = env.replay_episode_starts([start] * n)
     actor = ScriptedTeam(team)
     actor.reset(env, 0)  # scripted team policies draw nothing at random (checked by a test)
-    totals = {a: np.zeros(n) for a in TEAM}
+    totals = {a: np.zeros(n) for a in (*TEAM, TARGET)}
     seen = np.zeros(n)
     for t in range(steps):
         actions = actor(obs)
         actions[TARGET] = sequences[:, t]
         obs, rewards, _, truncations, infos = env.step(actions)
-        for a in TEAM:
+        for a in totals:
             totals[a] += rewards[a]
         seen += infos[UGV]["in_view"]
     final = infos["final_info"][TEAM[0]]
     return Rollouts(
-        team_return=sum(totals.values()),
-        returns=totals,
+        team_return=sum(totals[a] for a in TEAM),
+        returns={a: totals[a] for a in TEAM},
+        target_return=totals[TARGET],
         success=np.asarray(final["success"], bool),
         ugv_in_view=seen / steps,
     )
@@ -106,6 +110,8 @@ class EpisodeBound:
 
     seed: int
     scripts: dict[str, float]
+    script_targets: dict[str, float]
+    """Each script's own return as the target (Eq. 7)."""
     bound: Rollouts
     """The best sequence's outcome (entries of length 1)."""
     sequence: np.ndarray
@@ -143,8 +149,10 @@ def search_episode(
     env, start = _episode_env(config, population, seed)
     try:
         padded = np.concatenate([scripted, np.repeat(scripted[:1], population - len(SCRIPTS), 0)])
-        first = play_sequences(env, start, team, padded).team_return[: len(SCRIPTS)]
+        played = play_sequences(env, start, team, padded)
+        first = played.team_return[: len(SCRIPTS)]
         scripts = {s: float(first[i]) for i, s in enumerate(SCRIPTS)}
+        script_targets = {s: float(played.target_return[i]) for i, s in enumerate(SCRIPTS)}
         best, best_seq = float(first.min()), scripted[int(first.argmin())]
         mean, spread = np.zeros((steps, 2)), np.ones((steps, 2))
         knots = -(-steps // hold)
@@ -166,9 +174,11 @@ def search_episode(
     return EpisodeBound(
         seed=seed,
         scripts=scripts,
+        script_targets=script_targets,
         bound=Rollouts(
             team_return=final.team_return[first_world],
             returns={a: r[first_world] for a, r in final.returns.items()},
+            target_return=final.target_return[first_world],
             success=final.success[first_world],
             ugv_in_view=final.ugv_in_view[first_world],
         ),
@@ -204,12 +214,15 @@ def run_evasion_bound(
         f"{iterations} iterations ({population * iterations * config.max_steps:,} env-steps "
         "per episode).",
         "",
-        "| target | team return, mean [95% bootstrap over episodes] |",
-        "|---|---:|",
+        "| target | team return, mean [95% bootstrap over episodes] | the target's own return |",
+        "|---|---:|---:|",
     ]
     for s in SCRIPTS:
-        lines.append(f"| {s} | {_interval(np.array([r.scripts[s] for r in rows]))} |")
-    lines.append(f"| search (all-knowing, open-loop) | {_interval(bound)} |")
+        team_r = np.array([r.scripts[s] for r in rows])
+        own = np.array([r.script_targets[s] for r in rows])
+        lines.append(f"| {s} | {_interval(team_r)} | {own.mean():.1f} |")
+    own = np.array([r.bound.target_return[0] for r in rows])
+    lines.append(f"| search (all-knowing, open-loop) | {_interval(bound)} | {own.mean():.1f} |")
     half = np.array([r.scripts["evasive"] for r in rows]) / 2
     parts = {a: np.array([r.bound.returns[a][0] for r in rows]) for a in TEAM}
     lines += [

@@ -203,7 +203,8 @@ def run_evasion_bound(
     """The bound over the first ``episodes`` evaluation episodes, as a markdown report."""
     config = EnvConfig.preset(scenario)
     rows = [
-        search_episode(config, EVAL_SEED + e, team, population, iterations) for e in range(episodes)
+        search_episode(config, EVAL_SEED + e, team, population, iterations)
+        for e in tqdm(range(episodes), desc="episodes searched", unit="episode")
     ]
     bound = np.array([r.bound.team_return[0] for r in rows])
     lines = [

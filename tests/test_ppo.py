@@ -401,7 +401,7 @@ def test_best_checkpoint_holds_the_networks_that_were_scored(tmp_path):
     from needsrl.experiments.episodes import NetworkActor, play_episodes
     from needsrl.experiments.evaluate import evaluate_run, load_agents, load_run
     from needsrl.training.checkpoint import load_checkpoint
-    from needsrl.training.trainer import SELECT_SEED
+    from needsrl.training.selection import SELECT_SEED
 
     cfg = small(num_envs=4, sparring_fraction=0.5, select_every=1, select_episodes=3)
     cfg = apply_overrides(cfg, {"total_env_steps": cfg.env_steps_per_update * 3})
@@ -429,5 +429,5 @@ def test_best_checkpoint_holds_the_networks_that_were_scored(tmp_path):
         load_run(tmp_path, checkpoint="best")
     (tmp_path / "kept.pt").rename(tmp_path / "best.pt")
     resumed = Trainer(cfg, tmp_path, resume=True)  # the best score survives a resume
-    assert resumed.best_score == pytest.approx(max(scores))
+    assert resumed.selector.best_score == pytest.approx(max(scores))
     resumed.close()

@@ -26,19 +26,15 @@ import needsrl
 from needsrl.agents.runtime import Decision, NeedsAgents, to_torch
 from needsrl.configs import save_yaml, to_dict
 from needsrl.env.vector import VectorTrackingEnv
-from needsrl.experiments.episodes import NetworkActor, play_episodes
 from needsrl.training.checkpoint import load_network, read_frozen, read_resume, save_checkpoint
 from needsrl.training.config import TrainConfig
 from needsrl.training.logger import RunLogger
 from needsrl.training.pool import OpponentPool
 from needsrl.training.ppo import ppo_update, sequence_orders
 from needsrl.training.rollout import EpisodeStats, RobotRollout, gae
+from needsrl.training.selection import BestSelector
 from needsrl.training.sparring import SparringWorlds
 from needsrl.world.config import TARGET, TEAM
-
-SELECT_SEED = 2_000_000
-"""First seed of the validation worlds that pick best.pt: neither the training seeds
-(``seed`` on) nor the evaluation seeds (``EVAL_SEED`` = 1,000,000 on)."""
 
 Obs = dict[str, dict[str, torch.Tensor]]
 """Per agent, each observation key as a tensor ``[N, ...]``."""
@@ -107,9 +103,8 @@ class Trainer:
         self.generator = torch.Generator().manual_seed(cfg.seed)
         workers = min(self.threads, len(self.trained)) if cfg.parallel_updates else 1
         self.pool = ThreadPoolExecutor(workers, "needsrl-ppo") if workers > 1 else None
-        self.select_env: VectorTrackingEnv | None = None
+        self.selector = BestSelector(self.cfg, self.out / "best.pt")
         self.update, self.env_steps, self.elapsed = 0, 0, 0.0
-        self.best_score = float("-inf")
         self._stop = False
         self.out.mkdir(parents=True, exist_ok=True)
         if saved is not None:
@@ -157,7 +152,7 @@ class Trainer:
                 "torch_rng": torch.get_rng_state(),
                 "generator": self.generator.get_state(),
                 "episode_starts": self.env.episode_starts(),
-                "best": {"score": self.best_score},
+                "best": {"score": self.selector.best_score},
                 "pool": None if self.opponents is None else self.opponents.state_dict(),
             },
         )
@@ -171,41 +166,15 @@ class Trainer:
         counters = data["counters"]
         self.update, self.env_steps = counters["update"], counters["env_steps"]
         self.elapsed = counters["elapsed"]
-        self.best_score = data["best"]["score"]
+        self.selector.best_score = data["best"]["score"]
         if self.opponents is not None:
             self.opponents.load_state_dict(data["pool"])
         save_yaml(self.cfg, self.out / "config.yaml")
         self.obs, self.infos = self.env.replay_episode_starts(data["episode_starts"])
 
     def select(self) -> dict[str, float]:
-        """Score the team on held-out validation worlds; keep best.pt where the score peaks.
-
-        Validation plays ``select_episodes`` episodes (mean actions) against the scripted
-        ``select_target`` on seeds from ``SELECT_SEED``: neither the opponent nor the seeds
-        of the reported evaluation. The networks scored are the networks saved.
-        """
-        cfg = self.cfg
-        if self.select_env is None:
-            self.select_env = VectorTrackingEnv(
-                cfg.env,
-                min(cfg.select_episodes, 10),
-                target_policy=cfg.select_target,
-                autoreset=False,
-            )
-        log = play_episodes(
-            self.select_env, cfg.select_episodes, NetworkActor(self.agents), SELECT_SEED
-        )
-        result = log.summary()
-        score = result["team_return"]
-        if score > self.best_score:
-            self.best_score = score
-            payload = self._networks_payload()
-            payload["counters"]["best_score"] = score
-            save_checkpoint(self.out / "best.pt", payload)
-        return {
-            "charts/select_team_return": score,
-            "charts/select_success_rate": result["success_rate"],
-        }
+        """Score the team on the validation worlds; best.pt where it peaks (selection.py)."""
+        return self.selector(self.agents, self._networks_payload)
 
     # --- rollout ------------------------------------------------------------------------
     def _decide(self, obs: Obs) -> dict[str, Decision]:
@@ -407,7 +376,6 @@ class Trainer:
     def close(self) -> None:
         torch.set_num_threads(self._caller_threads)
         self.env.close()
-        if self.select_env is not None:
-            self.select_env.close()
+        self.selector.close()
         if self.pool is not None:
             self.pool.shutdown()

@@ -141,6 +141,17 @@ def cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from needsrl.experiments.sweep import SUMMARY_FILE, run_sweep
+
+    rows = run_sweep(
+        args.spec, args.out, workers=args.workers, backend=args.backend, progress=not args.quiet
+    )
+    done = sum(r["finished"] for r in rows)
+    print(f"sweep {args.out}: {done} of {len(rows)} runs finished; {args.out / SUMMARY_FILE}")
+    return 0
+
+
 def cmd_evaluate(args: argparse.Namespace) -> int:
     from needsrl.experiments.evaluate import evaluate_run, evaluate_scripted
 
@@ -248,6 +259,23 @@ def build_parser() -> argparse.ArgumentParser:
         help="e.g. agent.needs_mode=own env.max_steps=100",
     )
     t.set_defaults(func=cmd_train)
+
+    s = sub.add_parser(
+        "sweep", help="train a grid of config values x seeds, resumable, on a process pool or Ray"
+    )
+    s.add_argument("spec", type=Path, help="the sweep as YAML: base, grid, seeds (and a name)")
+    s.add_argument("--out", type=Path, required=True, help="sweep folder: one run folder per run")
+    s.add_argument(
+        "--workers", type=_positive, help="runs side by side (default: the machine's cores)"
+    )
+    s.add_argument(
+        "--backend",
+        choices=["local", "ray"],
+        default="local",
+        help='local: a process pool; ray: Ray tasks at RAY_ADDRESS or a local instance (pip install -e ".[ray]")',
+    )
+    s.add_argument("--quiet", action="store_true", help="no progress bar")
+    s.set_defaults(func=cmd_sweep)
 
     e = sub.add_parser(
         "evaluate", help="success rate of a trained team (or target) over 100-step episodes"

@@ -1,0 +1,353 @@
+"""Sweeps: a grid over config fields crossed with seeds, each run an ordinary run folder.
+
+``needsrl sweep SPEC.yaml --out OUT`` trains every run in ``OUT/<cell>-s<seed>``, keeps the
+spec in ``OUT/sweep.yaml`` and every run's last metrics in ``OUT/summary.jsonl``. Running it
+again skips finished runs and resumes interrupted ones from their checkpoints (the
+trainer's own exact resume); a spec that changed is refused by name, as a resumed run's
+config is. Every run's config is built before any run starts, so a bad value stops the
+sweep before it trains anything.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import os
+import re
+import threading
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from tqdm import tqdm
+
+from needsrl.configs import InputError, apply_overrides, check, load_yaml, save_yaml, to_dict
+from needsrl.experiments.sweep_backends import BACKENDS, Job, is_finished, run_jobs
+from needsrl.training.checkpoint import config_differences, read_resume
+from needsrl.training.config import RESUMABLE, TrainConfig
+
+SPEC_FILE = "sweep.yaml"
+"""The spec a sweep folder was made with."""
+SUMMARY_FILE = "summary.jsonl"
+"""One line per run: its cell, seed, grid values, env-steps and last metrics record."""
+FORCED = {"torch_threads": 1}
+"""Overrides of every run: K runs side by side on K cores, one torch thread each."""
+MAX_NAME = 120
+"""Longest cell name kept as it is; a longer one is cut and given a hash of the whole."""
+_UNSAFE = re.compile(r"[^A-Za-z0-9._=,+-]")
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """A sweep as written in its YAML file; saved as sweep.yaml in the sweep folder."""
+
+    name: str | None = None
+    """A label of the sweep (kept in summary.jsonl)."""
+    base: dict[str, Any] = field(default_factory=dict)
+    """Overrides of every run, as ``needsrl train key=value`` takes them (dotted keys such as ``env.scenario``)."""
+    grid: dict[str, list[Any]] = field(default_factory=dict)
+    """Field -> values; the cells are the cartesian product of these lists (empty: one cell, ``base``)."""
+    seeds: tuple[int, ...] = ()
+    """The seeds (TrainConfig.seed) each cell runs with: one run per cell and seed."""
+
+    def __post_init__(self) -> None:
+        check(isinstance(self.base, dict), "base", "a mapping of config overrides", self.base)
+        check(isinstance(self.grid, dict), "grid", "a mapping field -> list of values", self.grid)
+        for key, values in self.grid.items():
+            check(
+                isinstance(values, list) and len(values) > 0,
+                f"grid.{key}",
+                "a non-empty list of values",
+                values,
+            )
+            check(
+                len({json.dumps(v, sort_keys=True, default=str) for v in values}) == len(values),
+                f"grid.{key}",
+                "distinct values",
+                values,
+            )
+            check(key not in self.base, f"grid.{key}", "a field of grid or of base, not both", key)
+        for key in ("seed", *FORCED):
+            where = "seeds" if key == "seed" else "the sweep (one torch thread per run)"
+            for part in ("base", "grid"):
+                check(key not in getattr(self, part), f"{part}.{key}", f"set by {where}", key)
+        seeds = self.seeds
+        ok = isinstance(seeds, (tuple, list)) and len(seeds) > 0
+        check(ok, "seeds", "a non-empty list of integers >= 0", seeds)
+        for i, s in enumerate(seeds):
+            ok = isinstance(s, int) and not isinstance(s, bool) and s >= 0
+            check(ok, f"seeds[{i}]", "an integer >= 0", s)
+        check(len(set(seeds)) == len(seeds), "seeds", "distinct integers", list(seeds))
+        check(self.name is None or isinstance(self.name, str), "name", "a string", self.name)
+
+
+@dataclass(frozen=True)
+class SweepRun:
+    """One run of a sweep: a cell of the grid with one seed."""
+
+    name: str
+    """The run's folder name: ``<cell>-s<seed>``."""
+    cell: str
+    """The cell's name, made from its grid values."""
+    seed: int
+    """The run's seed."""
+    values: dict[str, Any]
+    """The cell's grid values (field -> value)."""
+    config: TrainConfig
+    """The run's resolved config."""
+
+
+def load_spec(path: str | Path) -> SweepSpec:
+    """A sweep spec from YAML (a safe loader); errors name the file and the field."""
+    if not Path(path).is_file():
+        raise InputError(f"{path}: no sweep spec there (expected a YAML file)")
+    return load_yaml(SweepSpec, path)
+
+
+def _text(value: Any) -> str:
+    """A grid value as it reads in a folder name (YAML's spelling of true, false, null)."""
+    if isinstance(value, (list, tuple)):
+        return "_".join(_text(v) for v in value)
+    if isinstance(value, str):
+        return value
+    return json.dumps(value, sort_keys=True)
+
+
+def cell_name(values: dict[str, Any]) -> str:
+    """A readable, deterministic folder name for a cell, e.g. ``needs_mode=own,ent_coef=0.01``.
+
+    Each field is named by its last dotted part unless two grid fields share it; characters
+    other than letters, digits and ``._=,+-`` become ``_``.
+    """
+    if not values:
+        return "base"
+    last = [k.rsplit(".", 1)[-1] for k in values]
+    keys = [s if last.count(s) == 1 else k for s, k in zip(last, values, strict=True)]
+    parts = [f"{k}={_text(v)}" for k, v in zip(keys, values.values(), strict=True)]
+    name = _UNSAFE.sub("_", ",".join(parts))
+    if len(name) > MAX_NAME:  # a folder name has at most 255 bytes
+        name = f"{name[:MAX_NAME]}+{hashlib.sha1(name.encode()).hexdigest()[:8]}"
+    return name
+
+
+def plan(spec: SweepSpec, source: str | Path = "spec") -> list[SweepRun]:
+    """Every run of ``spec`` with its resolved config, cell by cell; a bad override, a
+    field TrainConfig lacks or two cells of one name raise :class:`InputError`."""
+    cells: dict[str, dict[str, Any]] = {}
+    for combo in itertools.product(*spec.grid.values()):  # every name first: a clash is
+        values = dict(zip(spec.grid, combo, strict=True))  # the spec's fault, not a value's
+        cell = cell_name(values)
+        if cell in cells:
+            raise InputError(
+                f"{source}: grid: cells {cells[cell]} and {values} are both named {cell!r}; "
+                "allowed: values that differ in letters, digits or ._=,+-"
+            )
+        cells[cell] = values
+    runs: list[SweepRun] = []
+    for cell, values in cells.items():
+        for seed in spec.seeds:
+            overrides = {**spec.base, **values, "seed": seed, **FORCED}
+            try:
+                config = apply_overrides(TrainConfig(), overrides)
+            except InputError as err:
+                raise InputError(f"{source}: cell {cell}: {err}") from None
+            runs.append(SweepRun(f"{cell}-s{seed}", cell, seed, values, config))
+    return runs
+
+
+def check_spec_file(out: Path, spec: SweepSpec) -> None:
+    """Refuse a sweep folder made with another spec, naming the keys that differ; only the
+    base's resumable fields (``RESUMABLE``) may change, as on ``needsrl train --resume``."""
+    path = out / SPEC_FILE
+    if path.exists():
+        diff = config_differences(to_dict(load_yaml(SweepSpec, path)), to_dict(spec))
+        refused = [d for d in diff if d not in {f"base.{k}" for k in RESUMABLE}]
+        if refused:
+            allowed = ", ".join(f"base.{k}" for k in RESUMABLE)
+            raise InputError(
+                f"{out}: the spec differs from its {SPEC_FILE} in {', '.join(refused)}; "
+                f"only {allowed} may change: use a new --out for another sweep"
+            )
+
+
+def _last_record(path: Path) -> dict[str, Any] | None:
+    """The last complete record of a metrics.jsonl (None if none): read from its tail, as
+    the file may be long and a run may be writing it."""
+    try:
+        with open(path, "rb") as f:
+            f.seek(0, os.SEEK_END)
+            f.seek(max(f.tell() - 65536, 0))
+            tail = f.read()
+    except OSError:
+        return None
+    for line in reversed(tail.splitlines()):
+        try:
+            return json.loads(line)
+        except ValueError:  # a line cut by the tail's start or still being written
+            continue
+    return None
+
+
+class SweepProgress:
+    """The sweep's tqdm bar: the env-steps of all runs (its rate: the sweep's env-steps/s),
+    with runs done, running and left; a thread reads the run folders every second."""
+
+    def __init__(
+        self, out: Path, runs: list[SweepRun], steps: dict[str, int], done: set[str], workers: int
+    ) -> None:
+        """``steps``: each run's env-steps from its checkpoint; ``done``: the finished runs."""
+        self.out, self.runs, self.workers = out, runs, workers
+        self.steps, self.done = dict(steps), set(done)
+        self.failed: set[str] = set()
+        self._lock, self._stop = threading.Lock(), threading.Event()
+        self.bar: tqdm | None = None
+        self._thread = threading.Thread(target=self._poll, daemon=True)
+
+    def start(self, enabled: bool, label: str) -> None:
+        total = sum(r.config.total_env_steps for r in self.runs)
+        now = sum(min(self.steps[r.name], r.config.total_env_steps) for r in self.runs)
+        # initial: the rate counts only the env-steps this session trains
+        self.bar = tqdm(
+            total=total, initial=now, disable=not enabled, unit="step", unit_scale=True, desc=label
+        )
+        self.refresh()
+        self._thread.start()
+
+    def _poll(self) -> None:
+        while not self._stop.wait(1.0):
+            for run in self.runs:
+                if run.name not in self.done:
+                    record = _last_record(self.out / run.name / "metrics.jsonl")
+                    if record is not None:
+                        with self._lock:
+                            self.steps[run.name] = int(record["global_step"])
+            self.refresh()
+
+    def end(self, name: str, env_steps: int | None, finished: bool) -> None:
+        """A run ended: its env-steps (None: it failed) and whether it finished."""
+        with self._lock:
+            if env_steps is None:
+                self.failed.add(name)
+            else:
+                self.steps[name] = env_steps
+                if finished:
+                    self.done.add(name)
+        self.refresh()
+
+    def refresh(self) -> None:
+        with self._lock:
+            if self.bar is None:
+                return
+            now = sum(min(self.steps[r.name], r.config.total_env_steps) for r in self.runs)
+            waiting = len(self.runs) - len(self.done) - len(self.failed)
+            running = min(self.workers, waiting)
+            self.bar.update(now - self.bar.n)
+            failed = f", {len(self.failed)} failed" if self.failed else ""
+            self.bar.set_postfix_str(
+                f"runs {len(self.done)} done, {running} running, {waiting - running} left{failed}"
+            )
+
+    def close(self) -> None:
+        self._stop.set()
+        if self._thread.is_alive():
+            self._thread.join()
+        self.refresh()
+        if self.bar is not None:
+            self.bar.close()
+
+
+def summary_rows(
+    out: Path, spec: SweepSpec, runs: list[SweepRun], progress: SweepProgress, errors: dict
+) -> list[dict[str, Any]]:
+    """One row per run: cell, seed, grid values, env-steps and its last metrics record."""
+    rows = []
+    for run in runs:
+        row = {
+            "sweep": spec.name,
+            "run": run.name,
+            "cell": run.cell,
+            "seed": run.seed,
+            "values": run.values,
+            "env_steps": progress.steps[run.name],
+            "total_env_steps": run.config.total_env_steps,
+            "finished": run.name in progress.done,
+            "metrics": _last_record(out / run.name / "metrics.jsonl"),
+        }
+        if run.name in errors:
+            row["error"] = f"{type(errors[run.name]).__name__}: {errors[run.name]}"
+        rows.append(row)
+    return rows
+
+
+def write_summary(path: Path, rows: list[dict[str, Any]]) -> None:
+    """Write ``rows`` as JSON lines, atomically (a reader never sees half a file)."""
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text("".join(json.dumps(row) + "\n" for row in rows))
+    os.replace(tmp, path)
+
+
+def run_sweep(
+    spec: SweepSpec | str | Path,
+    out: str | Path,
+    workers: int | None = None,
+    backend: str = "local",
+    progress: bool = True,
+) -> list[dict[str, Any]]:
+    """Train every run of ``spec`` not yet finished in ``out`` (``workers`` side by side,
+    default the machine's cores); returns the summary rows (also in summary.jsonl).
+
+    A run that fails does not stop the others; afterwards a bad input among them raises
+    :class:`InputError` naming the runs, and any other exception is re-raised as it is.
+    """
+    source = spec if not isinstance(spec, SweepSpec) else "spec"
+    spec = spec if isinstance(spec, SweepSpec) else load_spec(spec)
+    check(backend in BACKENDS, "--backend", f"one of {BACKENDS}", backend)
+    workers = workers or os.cpu_count() or 1
+    check(isinstance(workers, int) and workers >= 1, "--workers", "an integer >= 1", workers)
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out: {out} is a file; allowed: a sweep folder (created if missing)")
+    runs = plan(spec, source)
+    check_spec_file(out, spec)
+    steps, done, jobs = {}, set(), []
+    for run in runs:  # every checkpoint is checked against its run's config before training
+        folder = out / run.name
+        saved = (folder / "checkpoint.pt").exists()
+        counters = read_resume(folder, run.config)["counters"] if saved else None
+        steps[run.name] = counters["env_steps"] if counters else 0
+        if counters is not None and is_finished(run.config, counters):
+            done.add(run.name)
+        else:
+            jobs.append(Job(run.name, folder, run.config, resume=saved))
+    out.mkdir(parents=True, exist_ok=True)  # only once nothing refuses the sweep
+    save_yaml(spec, out / SPEC_FILE)  # (a resumable field of the base may have changed)
+    workers = min(workers, max(len(jobs), 1))
+    bar = SweepProgress(out, runs, steps, done, workers)
+    errors: dict[str, BaseException] = {}
+    summary = out / SUMMARY_FILE
+
+    def report(job: Job, result: dict[str, Any] | None, err: BaseException | None) -> None:
+        if err is not None:
+            errors[job.name] = err
+        if result is None:
+            bar.end(job.name, None, False)
+        else:
+            bar.end(job.name, result["env_steps"], result["finished"])
+        write_summary(summary, summary_rows(out, spec, runs, bar, errors))
+
+    write_summary(summary, summary_rows(out, spec, runs, bar, errors))
+    bar.start(progress, f"sweep {spec.name or out.name}")
+    try:
+        run_jobs(jobs, backend, workers, report)
+    finally:
+        bar.close()
+    rows = summary_rows(out, spec, runs, bar, errors)
+    write_summary(summary, rows)
+    bugs = [e for e in errors.values() if not isinstance(e, InputError)]
+    if bugs:
+        raise bugs[0]
+    if errors:
+        failed = "; ".join(f"{name}: {err}" for name, err in errors.items())
+        raise InputError(f"{len(errors)} of {len(runs)} runs failed: {failed}")
+    return rows

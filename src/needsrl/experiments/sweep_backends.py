@@ -1,0 +1,151 @@
+"""Where a sweep's runs train: a local process pool or Ray tasks, one run function for both.
+
+Every backend calls :func:`run_cell`, which builds the same :class:`Trainer` as ``needsrl
+train`` (``resume=True``: as ``needsrl train --resume``), so a run trained by a sweep is an
+ordinary run folder and gives the same metrics on either backend.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import signal
+from collections.abc import Callable
+from concurrent.futures import Future, ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from needsrl.configs import InputError
+from needsrl.training.config import TrainConfig
+
+BACKENDS = ("local", "ray")
+"""The sweep's backends (``needsrl sweep --backend``)."""
+RAY_HINT = 'pip install -e ".[ray]"'
+"""How to install the ray backend's extra."""
+
+
+@dataclass(frozen=True)
+class Job:
+    """A run to train."""
+
+    name: str
+    """The run's folder name in the sweep (``<cell>-s<seed>``)."""
+    folder: Path
+    """The run folder."""
+    config: TrainConfig
+    """The run's config (the cell's overrides, its seed, one torch thread)."""
+    resume: bool
+    """Continue the checkpoint in ``folder`` (else a new run)."""
+
+
+Report = Callable[[Job, "dict[str, Any] | None", "BaseException | None"], None]
+"""Called once per job as it ends: its :func:`run_cell` result, or the exception it raised."""
+
+
+def is_finished(config: TrainConfig, counters: dict[str, Any]) -> bool:
+    """Whether a run with these checkpoint counters has nothing left to train."""
+    if counters["env_steps"] >= config.total_env_steps:
+        return True
+    return config.max_minutes is not None and counters["elapsed"] >= 60 * config.max_minutes
+
+
+def run_cell(folder: str, config: TrainConfig, resume: bool) -> dict[str, Any]:
+    """Train one run to its budget (a new one, or its checkpoint resumed); its counters."""
+    from needsrl.training.trainer import Trainer  # here: a spawned worker imports torch once
+
+    trainer = Trainer(config, folder, resume=resume)
+    try:
+        trainer.run(progress=False)
+    finally:
+        trainer.close()
+    counters = {"update": trainer.update, "env_steps": trainer.env_steps}
+    counters["elapsed"] = trainer.elapsed
+    return {**counters, "finished": is_finished(config, counters)}
+
+
+def run_jobs(jobs: list[Job], backend: str, workers: int, report: Report) -> None:
+    """Train ``jobs`` on ``backend`` with ``workers`` runs side by side; ``report`` each."""
+    if not jobs:
+        return
+    if backend == "ray":
+        run_ray(jobs, workers, report)
+    else:
+        run_local(jobs, workers, report)
+
+
+def _ignore_sigint() -> None:
+    # A terminal's Ctrl-C reaches every worker: an idle one ignores it, a training one is
+    # inside Trainer.run, whose own handler finishes the update and saves.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def run_local(jobs: list[Job], workers: int, report: Report) -> None:
+    """A spawn process pool of ``workers``; with one worker, the runs train in this process
+    one after another (the same function, without a worker's start-up)."""
+    if workers == 1:
+        for job in jobs:
+            try:
+                result = run_cell(str(job.folder), job.config, job.resume)
+            except Exception as err:
+                report(job, None, err)
+                continue
+            report(job, result, None)
+            if not result["finished"]:  # Trainer.run stopped on Ctrl-C: so does the sweep
+                raise KeyboardInterrupt
+        return
+    context = multiprocessing.get_context("spawn")  # no fork of a process holding torch
+    reported: set[str] = set()
+
+    def collect(future: Future, job: Job) -> None:
+        reported.add(job.name)
+        err = future.exception()
+        report(job, None if err else future.result(), err)
+
+    with ProcessPoolExecutor(workers, mp_context=context, initializer=_ignore_sigint) as pool:
+        futures = {pool.submit(run_cell, str(j.folder), j.config, j.resume): j for j in jobs}
+        try:
+            for future in as_completed(futures):
+                collect(future, futures[future])
+        except KeyboardInterrupt:
+            for future in futures:
+                future.cancel()  # queued runs never start
+            pool.shutdown(wait=True)  # running ones save after their current update
+            for future, job in futures.items():
+                if future.done() and not future.cancelled() and job.name not in reported:
+                    collect(future, job)
+            raise
+
+
+def run_ray(jobs: list[Job], workers: int, report: Report) -> None:
+    """Ray tasks of one CPU each: on the cluster at ``RAY_ADDRESS`` if set, else on a local
+    Ray instance of ``workers`` CPUs (an instance already started is used as it is)."""
+    try:
+        import ray
+    except ImportError as err:
+        raise InputError(f"--backend ray: ray is not installed; {RAY_HINT}") from err
+    started = not ray.is_initialized()
+    if started:
+        address = os.environ.get("RAY_ADDRESS")
+        ray.init(address=address) if address else ray.init(num_cpus=workers)
+    task = ray.remote(num_cpus=1)(run_cell)
+    refs = {task.remote(str(j.folder), j.config, j.resume): j for j in jobs}
+    try:
+        while refs:
+            ready, _ = ray.wait(list(refs), num_returns=1)
+            for ref in ready:
+                job = refs.pop(ref)
+                try:
+                    result = ray.get(ref)
+                except Exception as err:  # a RayTaskError: a bad input keeps its own one line
+                    cause = getattr(err, "cause", None)
+                    report(job, None, cause if isinstance(cause, InputError) else err)
+                else:
+                    report(job, result, None)
+    except KeyboardInterrupt:
+        for ref in refs:
+            ray.cancel(ref)  # a cancelled run keeps its last checkpoint (written atomically)
+        raise
+    finally:
+        if started:
+            ray.shutdown()

@@ -54,6 +54,13 @@ def test_the_search_never_ends_above_the_best_script_and_its_sequence_replays():
     np.testing.assert_allclose(replay.team_return, found.bound.team_return)
     again = search_episode(SHORT, seed, population=6, iterations=2, hold=5)
     np.testing.assert_array_equal(again.sequence, found.sequence)  # seeded
+    for robot, steps in found.bound.contact_steps.items():
+        assert 0 <= steps[0] <= 25, robot
+    clear = search_episode(SHORT, seed, population=6, iterations=2, hold=5, contact_free=True)
+    assert clear.bound.contact_steps["target_0"][0] <= found.bound.contact_steps["target_0"][0]
+    assert clear.bound.team_return[0] >= found.bound.team_return[0] - 1e-9 or (
+        clear.bound.contact_steps["target_0"][0] < found.bound.contact_steps["target_0"][0]
+    )
 
 
 @pytest.mark.parametrize(

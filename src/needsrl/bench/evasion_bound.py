@@ -49,6 +49,21 @@ class Rollouts:
     success: np.ndarray
     ugv_in_view: np.ndarray
     """Fraction of steps in which the UGV saw the target."""
+    contact_steps: dict[str, np.ndarray]
+    """Per robot, the steps in which its existence need (Eq. 1) was violated: a hazard,
+    obstacle or robot, closer than the collision distance."""
+
+    def pick(self, index: int) -> Rollouts:
+        """The outcome of sequence ``index`` alone (entries of length 1)."""
+        one = slice(index, index + 1)
+        return Rollouts(
+            team_return=self.team_return[one],
+            returns={a: r[one] for a, r in self.returns.items()},
+            target_return=self.target_return[one],
+            success=self.success[one],
+            ugv_in_view=self.ugv_in_view[one],
+            contact_steps={a: c[one] for a, c in self.contact_steps.items()},
+        )
 
 
 def _episode_env(config: EnvConfig, worlds: int, seed: int) -> tuple[VectorTrackingEnv, dict]:
@@ -70,13 +85,15 @@ def play_sequences(
     actor = ScriptedTeam(team)
     actor.reset(env, 0)  # scripted team policies draw nothing at random (checked by a test)
     totals = {a: np.zeros(n) for a in (*TEAM, TARGET)}
+    contacts = {a: np.zeros(n) for a in totals}
     seen = np.zeros(n)
     for t in range(steps):
         actions = actor(obs)
         actions[TARGET] = sequences[:, t]
-        obs, rewards, _, truncations, infos = env.step(actions)
+        obs, rewards, _, _, infos = env.step(actions)
         for a in totals:
             totals[a] += rewards[a]
+            contacts[a] += infos[a]["needs"][:, 0] < 0
         seen += infos[UGV]["in_view"]
     final = infos["final_info"][TEAM[0]]
     return Rollouts(
@@ -85,6 +102,7 @@ def play_sequences(
         target_return=totals[TARGET],
         success=np.asarray(final["success"], bool),
         ugv_in_view=seen / steps,
+        contact_steps=contacts,
     )
 
 
@@ -112,6 +130,8 @@ class EpisodeBound:
     scripts: dict[str, float]
     script_targets: dict[str, float]
     """Each script's own return as the target (Eq. 7)."""
+    script_contacts: dict[str, float]
+    """Each script's UGV contact steps."""
     bound: Rollouts
     """The best sequence's outcome (entries of length 1)."""
     sequence: np.ndarray
@@ -126,8 +146,13 @@ def search_episode(
     hold: int = 10,
     elite: float = 0.125,
     rng_seed: int = 0,
+    contact_free: bool = False,
 ) -> EpisodeBound:
     """Cross-entropy search for the target sequence of lowest team return in one episode.
+
+    ``contact_free`` ranks first by the target's contact steps (its existence need, Eq. 1,
+    violated), then by team return: the lowest return of a target that never comes closer
+    than the collision distance to a robot or an obstacle, where it can (it may start so).
 
     The search starts broad (mean 0, spread 1: any heading at any speed); starting at a
     script's sequence instead stays near it (measured: no gain over 15 iterations).
@@ -153,7 +178,13 @@ def search_episode(
         first = played.team_return[: len(SCRIPTS)]
         scripts = {s: float(first[i]) for i, s in enumerate(SCRIPTS)}
         script_targets = {s: float(played.target_return[i]) for i, s in enumerate(SCRIPTS)}
-        best, best_seq = float(first.min()), scripted[int(first.argmin())]
+
+        def score(out: Rollouts) -> np.ndarray:
+            penalty = out.contact_steps[TARGET] * 1e4 if contact_free else 0.0
+            return out.team_return + penalty
+
+        first_score = score(played)[: len(SCRIPTS)]
+        best, best_seq = float(first_score.min()), scripted[int(first_score.argmin())]
         mean, spread = np.zeros((steps, 2)), np.ones((steps, 2))
         knots = -(-steps // hold)
         n_elite = max(2, int(round(elite * population)))
@@ -161,27 +192,21 @@ def search_episode(
             noise = np.repeat(rng.standard_normal((population, knots, 2)), hold, axis=1)
             cand = np.clip(mean + spread * noise[:, :steps], -1.0, 1.0)
             cand[0] = best_seq  # elitism: the best so far is never lost
-            out = play_sequences(env, start, team, cand)
-            order = np.argsort(out.team_return, kind="stable")
-            if out.team_return[order[0]] < best:
-                best, best_seq = float(out.team_return[order[0]]), cand[order[0]].copy()
+            scores = score(play_sequences(env, start, team, cand))
+            order = np.argsort(scores, kind="stable")
+            if scores[order[0]] < best:
+                best, best_seq = float(scores[order[0]]), cand[order[0]].copy()
             elites = cand[order[:n_elite]]
             mean, spread = elites.mean(0), np.maximum(elites.std(0), 0.05)
         final = play_sequences(env, start, team, np.repeat(best_seq[None], population, 0))
     finally:
         env.close()
-    first_world = slice(0, 1)
     return EpisodeBound(
         seed=seed,
         scripts=scripts,
         script_targets=script_targets,
-        bound=Rollouts(
-            team_return=final.team_return[first_world],
-            returns={a: r[first_world] for a, r in final.returns.items()},
-            target_return=final.target_return[first_world],
-            success=final.success[first_world],
-            ugv_in_view=final.ugv_in_view[first_world],
-        ),
+        script_contacts={s: float(played.contact_steps[UGV][i]) for i, s in enumerate(SCRIPTS)},
+        bound=final.pick(0),
         sequence=best_seq,
     )
 
@@ -199,41 +224,48 @@ def run_evasion_bound(
     team: str = "greedy_pursuit",
     population: int = 64,
     iterations: int = 25,
+    contact_free: bool = False,
 ) -> str:
     """The bound over the first ``episodes`` evaluation episodes, as a markdown report."""
     config = EnvConfig.preset(scenario)
     rows = [
-        search_episode(config, EVAL_SEED + e, team, population, iterations)
+        search_episode(
+            config, EVAL_SEED + e, team, population, iterations, contact_free=contact_free
+        )
         for e in tqdm(range(episodes), desc="episodes searched", unit="episode")
     ]
     bound = np.array([r.bound.team_return[0] for r in rows])
+    search = "search (all-knowing, open-loop" + (", contact-free)" if contact_free else ")")
     lines = [
         f"Machine: {machine()}",
         "",
         f"Scenario {scenario}, team {team}, evaluation episodes {EVAL_SEED:,} to "
         f"{EVAL_SEED + episodes - 1:,}; cross-entropy search, population {population}, "
         f"{iterations} iterations ({population * iterations * config.max_steps:,} env-steps "
-        "per episode).",
+        "per episode). Means over episodes; the team return with a 95% bootstrap interval.",
         "",
-        "| target | team return, mean [95% bootstrap over episodes] | the target's own return |",
-        "|---|---:|---:|",
+        "| target | team return | the target's own return | UGV contact steps |",
+        "|---|---:|---:|---:|",
     ]
     for s in SCRIPTS:
         team_r = np.array([r.scripts[s] for r in rows])
-        own = np.array([r.script_targets[s] for r in rows])
-        lines.append(f"| {s} | {_interval(team_r)} | {own.mean():.1f} |")
-    own = np.array([r.bound.target_return[0] for r in rows])
-    lines.append(f"| search (all-knowing, open-loop) | {_interval(bound)} | {own.mean():.1f} |")
+        own = np.mean([r.script_targets[s] for r in rows])
+        contact = np.mean([r.script_contacts[s] for r in rows])
+        lines.append(f"| {s} | {_interval(team_r)} | {own:.1f} | {contact:.1f} |")
+    b = [r.bound for r in rows]
+    own = np.mean([x.target_return[0] for x in b])
+    contact = np.mean([x.contact_steps[UGV][0] for x in b])
+    lines.append(f"| {search} | {_interval(bound)} | {own:.1f} | {contact:.1f} |")
     half = np.array([r.scripts["evasive"] for r in rows]) / 2
-    parts = {a: np.array([r.bound.returns[a][0] for r in rows]) for a in TEAM}
     lines += [
         "",
         f"Episodes whose bound meets half of evasive's return there: "
         f"{int((bound <= half).sum())} of {episodes}; half of evasive's mean: {half.mean():.1f}.",
-        "Bound's return per robot: "
-        + ", ".join(f"{a} {v.mean():.1f}" for a, v in parts.items())
-        + f"; success {np.mean([r.bound.success[0] for r in rows]):.2f}; the UGV sees the "
-        f"target {np.mean([r.bound.ugv_in_view[0] for r in rows]):.1%} of the steps.",
+        "The bound's return per robot: "
+        + ", ".join(f"{a} {np.mean([x.returns[a][0] for x in b]):.1f}" for a in TEAM)
+        + f"; success {np.mean([x.success[0] for x in b]):.2f}; the UGV sees the target in "
+        f"{np.mean([x.ugv_in_view[0] for x in b]):.1%} of the steps; the target's own contact "
+        f"steps {np.mean([x.contact_steps[TARGET][0] for x in b]):.1f}.",
     ]
     return "\n".join(lines)
 

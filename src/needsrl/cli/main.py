@@ -75,6 +75,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
                 scenario=args.scenario,
                 team=args.team,
                 iterations=args.iterations,
+                contact_free=args.contact_free,
             )
         )
     elif args.what == "learn":
@@ -329,6 +330,11 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--team", default="greedy_pursuit", help="scripted team (evasion-bound)")
     b.add_argument(
         "--iterations", type=_positive, default=25, help="search iterations (evasion-bound)"
+    )
+    b.add_argument(
+        "--contact-free",
+        action="store_true",
+        help="only targets that keep clear of robots and obstacles (evasion-bound)",
     )
     b.add_argument("--updates", type=_positive, default=8, help="timed PPO updates (train)")
     b.add_argument("--minutes", type=float, default=30.0, help="training budget (learn)")

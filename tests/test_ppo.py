@@ -212,6 +212,11 @@ def test_every_needs_mode_trains(tmp_path, mode):
         # The ablation is the team's: the target keeps its full model and its predictor.
         trains = cfg.team_agent.trains_predictor if a != "target_0" else True
         assert (needs_loss > 0) == trains, (a, needs_loss)
+        # The prediction's error is logged beside the mean-label baseline's, when it trains.
+        for key in ("needs_mae", "needs_mae_mean_label"):
+            value = history[-1].get(f"losses/{a}/{key}")
+            assert (value is not None) == trains, (a, key)
+            assert value is None or 0.0 <= value <= 1.0
 
 
 def test_aux_predictor_trains_the_predictor_in_own_mode(tmp_path):

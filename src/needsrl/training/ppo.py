@@ -122,7 +122,8 @@ def ppo_update(
     train_needs = net.config.trains_predictor
     sums: dict[str, float] = {}
     count = 0
-    for order in orders:
+    mae, mae_count = 0.0, 0
+    for epoch, order in enumerate(orders):
         for m in range(cfg.minibatches):
             mb = seqs.select(order[m * size : (m + 1) * size])
             log_prob, entropy, value, aligned = forward_sequences(net, mb)
@@ -157,10 +158,20 @@ def ppo_update(
                     "losses/clipfrac": ((ratio - 1).abs() > cfg.clip_eps).float().mean().item(),
                     "losses/grad_norm": float(grad_norm),
                 }
+                if train_needs and epoch == 0:  # each sample once, before it is fit on
+                    mae += (aligned - mb.labels).abs().mean().item()
+                    mae_count += 1
             for k, v in stats.items():
                 sums[k] = sums.get(k, 0.0) + v
             count += 1
     out = {k: v / count for k, v in sums.items()}
+    if train_needs:
+        # The prediction's error beside the error of always predicting this rollout's mean
+        # label (fit in-sample, so the baseline's best case): a predictor that learns only
+        # the average scores no better than the baseline.
+        labels = data.labels.reshape(-1, data.labels.shape[-1])
+        out["losses/needs_mae"] = mae / max(mae_count, 1)
+        out["losses/needs_mae_mean_label"] = (labels - labels.mean(0)).abs().mean().item()
     var = data.returns.var()
     out["losses/explained_variance"] = (
         float(1 - (data.returns - data.values).var() / var) if var > 0 else 0.0

@@ -198,7 +198,7 @@ def test_bench_contest_scores_every_match_on_every_layout_family(tiny_run):
 
 
 def test_intervals_over_seeds_come_from_scipy_bootstrap():
-    from needsrl.bench.contest_bench import mean_interval
+    from needsrl.experiments.stats import mean_interval
 
     text = mean_interval([1.0, 2.0, 3.0, 10.0])
     mean, low, high = (

@@ -254,9 +254,15 @@ def load_yaml(cls: type[C], path: str | Path) -> C:
         raise InputError(f"{path}: {err}") from err
 
 
+def write_text_atomic(path: str | Path, text: str) -> None:
+    """Write ``text`` to ``path`` via a temporary file and a rename: a reader (or a run
+    killed mid-write) never sees half a file."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    tmp.replace(path)
+
+
 def save_yaml(config: Any, path: str | Path) -> None:
     """Write the resolved config as YAML (atomically: temp file then rename)."""
-    path = Path(path)
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(yaml.safe_dump(to_dict(config), sort_keys=False))
-    tmp.replace(path)
+    write_text_atomic(path, yaml.safe_dump(to_dict(config), sort_keys=False))

@@ -19,12 +19,10 @@ from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-from scipy import stats
-
 from needsrl.bench.env_bench import machine
-from needsrl.configs import apply_overrides, to_dict
+from needsrl.configs import apply_overrides, to_dict, write_text_atomic
 from needsrl.experiments.evaluate import evaluate_run, evaluate_scripted, load_run
+from needsrl.experiments.stats import mean_interval
 
 LAYOUT_FAMILIES: dict[str, dict[str, Any]] = {
     "dense": {"n_obstacles": 28},
@@ -78,9 +76,7 @@ def contest_results(run: Path, episodes: int) -> list[dict[str, Any]]:
         target = evaluate_run(run, episodes, team="greedy_pursuit")
         evasive = _scripted("evasive", episodes, cfg.env)
         rows.append(_row(run, "greedy_pursuit vs its target", TRAINING, target, evasive))
-    tmp = cache.with_suffix(".tmp")
-    tmp.write_text(json.dumps({"key": key, "rows": rows}, indent=1))
-    tmp.replace(cache)
+    write_text_atomic(cache, json.dumps({"key": key, "rows": rows}, indent=1))
     return rows
 
 
@@ -104,18 +100,6 @@ def _sees(row: dict[str, Any]) -> str:
     if "ugv_sees" not in row:
         return "-"
     return f"{row['uav_sees']:.3f} / {row['ugv_sees']:.3f}"
-
-
-def mean_interval(values: list[float], seed: int = 0) -> str:
-    """``mean [low, high]``: a 95% percentile bootstrap interval over ``values`` (one
-    value: the mean alone; all equal: a point interval)."""
-    x = np.asarray(values, dtype=np.float64)
-    if len(x) < 2 or np.ptp(x) == 0:
-        return f"{x.mean():.2f}" + ("" if len(x) < 2 else f" [{x[0]:.2f}, {x[0]:.2f}]")
-    ci = stats.bootstrap(
-        (x,), np.mean, n_resamples=10_000, method="percentile", random_state=seed
-    ).confidence_interval
-    return f"{x.mean():.2f} [{ci.low:.2f}, {ci.high:.2f}]"
 
 
 def run_contest_bench(runs: list[Path], episodes: int = 100) -> str:

@@ -22,7 +22,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import stats
 from tqdm import tqdm
 
 from needsrl.bench.env_bench import machine
@@ -30,6 +29,7 @@ from needsrl.configs import InputError
 from needsrl.env.vector import VectorTrackingEnv
 from needsrl.experiments.episodes import ScriptedTeam
 from needsrl.experiments.evaluate import EVAL_SEED
+from needsrl.experiments.stats import mean_interval
 from needsrl.policies import TEAM_POLICIES
 from needsrl.world.config import ROBOTS, TARGET, TEAM, UGV, EnvConfig
 
@@ -211,13 +211,6 @@ def search_episode(
     )
 
 
-def _interval(x: np.ndarray) -> str:
-    ci = stats.bootstrap(
-        (x,), np.mean, n_resamples=10_000, method="percentile", random_state=0
-    ).confidence_interval
-    return f"{x.mean():.1f} [{ci.low:.1f}, {ci.high:.1f}]"
-
-
 def run_evasion_bound(
     episodes: int = 20,
     scenario: str = "paper",
@@ -251,11 +244,11 @@ def run_evasion_bound(
         team_r = np.array([r.scripts[s] for r in rows])
         own = np.mean([r.script_targets[s] for r in rows])
         contact = np.mean([r.script_contacts[s] for r in rows])
-        lines.append(f"| {s} | {_interval(team_r)} | {own:.1f} | {contact:.1f} |")
+        lines.append(f"| {s} | {mean_interval(team_r, digits=1)} | {own:.1f} | {contact:.1f} |")
     b = [r.bound for r in rows]
     own = np.mean([x.target_return[0] for x in b])
     contact = np.mean([x.contact_steps[UGV][0] for x in b])
-    lines.append(f"| {search} | {_interval(bound)} | {own:.1f} | {contact:.1f} |")
+    lines.append(f"| {search} | {mean_interval(bound, digits=1)} | {own:.1f} | {contact:.1f} |")
     half = np.array([r.scripts["evasive"] for r in rows]) / 2
     lines += [
         "",

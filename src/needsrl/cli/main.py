@@ -153,6 +153,14 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_crossplay(args: argparse.Namespace) -> int:
+    from needsrl.experiments.crossplay import run_crossplay
+
+    print(run_crossplay(args.sweep, episodes=args.episodes, progress=not args.quiet))
+    print(f"\n{args.sweep / 'crossplay.md'}, {args.sweep / 'crossplay.png'}")
+    return 0
+
+
 def cmd_evaluate(args: argparse.Namespace) -> int:
     from needsrl.experiments.evaluate import evaluate_run, evaluate_scripted
 
@@ -163,8 +171,10 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
                 "run: required unless both --team and --target name scripted policies "
                 "(e.g. --team greedy_pursuit --target evasive)"
             )
-        if args.fix_own or args.fix_others or args.checkpoint != "last":
-            raise InputError("--fix-own, --fix-others and --checkpoint: allowed only with a run")
+        if args.fix_own or args.fix_others or args.checkpoint != "last" or args.target_from:
+            raise InputError(
+                "--fix-own, --fix-others, --checkpoint and --target-from: allowed only with a run"
+            )
         config = apply_overrides(EnvConfig(), overrides) if overrides else EnvConfig()
         results = [evaluate_scripted(args.team, args.target, args.episodes, config)]
         for r in results:
@@ -182,6 +192,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
                 fix_others=args.fix_others,
                 team=args.team,
                 env_overrides=overrides,
+                target_from=args.target_from,
             )
             for mode in (["mean", "sampled"] if args.actions == "both" else [args.actions])
         ]
@@ -278,6 +289,14 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.set_defaults(func=cmd_sweep)
 
+    x = sub.add_parser(
+        "crossplay", help="every run's team against every run's target in a sweep folder"
+    )
+    x.add_argument("sweep", type=Path, help="a sweep's out folder (run folders NAME-sSEED)")
+    x.add_argument("--episodes", type=_positive, default=100, help="episodes per pair")
+    x.add_argument("--quiet", action="store_true", help="no progress bar")
+    x.set_defaults(func=cmd_crossplay)
+
     e = sub.add_parser(
         "evaluate", help="success rate of a trained team (or target) over 100-step episodes"
     )
@@ -298,6 +317,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     e.add_argument("--episodes", type=_positive, default=100)
     e.add_argument("--target", default="self", help="self (the run's target) or a scripted policy")
+    e.add_argument(
+        "--target-from",
+        type=Path,
+        metavar="OTHER_RUN",
+        help="cross-play: the run's team against OTHER_RUN's trained target",
+    )
     e.add_argument("--actions", choices=["mean", "sampled", "both"], default="both")
     e.add_argument(
         "--checkpoint",

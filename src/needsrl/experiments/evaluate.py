@@ -145,6 +145,7 @@ def evaluate_run(
     fix_others: str | Sequence[float] | None = None,
     team: str = "self",
     env_overrides: dict[str, Any] | None = None,
+    target_from: str | Path | None = None,
 ) -> dict[str, Any]:
     """Evaluate a run's team, or its target. ``target``: ``self`` (the run's own target:
     its trained network, or the scripted policy it trained against) or a scripted policy
@@ -154,13 +155,31 @@ def evaluate_run(
     ``checkpoint``: ``last`` or ``best`` (:data:`CHECKPOINTS`). ``fix_own`` / ``fix_others``
     (``"E,R,G"``) fix that share vector in the team's decision input (Fig. 3b / 3a).
     ``env_overrides`` change the world for this evaluation only (unseen layouts, e.g.
-    ``{"n_obstacles": 28}``), as long as every observation keeps its shape."""
+    ``{"n_obstacles": 28}``), as long as every observation keeps its shape.
+    ``target_from`` (cross-play) plays the run's team against another run's trained target
+    (that run's last checkpoint) in this run's world; the target must read this world's
+    observations (same shapes), so runs of another scenario may meet."""
     if not isinstance(episodes, int) or isinstance(episodes, bool) or episodes < 1:
         raise InputError(f"episodes: got {episodes!r}; allowed: an integer >= 1")
     allowed = ("self", *SCRIPTED_TEAMS)
     if team not in allowed:
         raise InputError(f"team: got {team!r}; allowed: one of {allowed}")
     cfg, ckpt = load_run(run, checkpoint)
+    if target_from is not None:
+        return _crossplay(
+            cfg,
+            ckpt,
+            run,
+            target_from,
+            episodes,
+            sampled,
+            num_envs,
+            seed,
+            checkpoint,
+            team,
+            target,
+            env_overrides,
+        )
     scripted = opponent(cfg, target)
     fixed = FixedNeeds(parse_shares("fix_own", fix_own), parse_shares("fix_others", fix_others))
     if team != "self":
@@ -199,6 +218,68 @@ def evaluate_run(
         "actions": "sampled" if sampled else "mean",
         "fix_own": _shares_list(fixed.own),
         "fix_others": _shares_list(fixed.others),
+        "env_overrides": dict(env_overrides or {}),
+        **log.summary(),
+    }
+
+
+def _crossplay(
+    cfg: TrainConfig,
+    ckpt: dict,
+    run: str | Path,
+    target_from: str | Path,
+    episodes: int,
+    sampled: bool,
+    num_envs: int,
+    seed: int,
+    checkpoint: str,
+    team: str,
+    target: str,
+    env_overrides: dict[str, Any] | None,
+) -> dict[str, Any]:
+    """``evaluate_run`` with ``target_from``: this run's team, the other run's target."""
+    if team != "self" or target != "self":
+        raise InputError(
+            f"target_from: plays the run's trained team against {target_from}'s trained "
+            f"target; allowed only with team self and target self (got {team!r}, {target!r})"
+        )
+    other_cfg, other_ckpt = load_run(target_from)
+    if TARGET not in other_ckpt["networks"]:
+        raise InputError(
+            f"target_from: {target_from} trained no target network (its target was "
+            f"{other_cfg.target!r}); allowed: a run whose target learned or was frozen"
+        )
+    env_cfg = evaluation_env(cfg, env_overrides, list(TEAM))
+    mine, theirs = (
+        observation_spaces(env_cfg, [TARGET])[TARGET],
+        observation_spaces(other_cfg.env, [TARGET])[TARGET],
+    )
+    for key, space in theirs.spaces.items():
+        if key not in mine.spaces or mine[key].shape != space.shape:
+            raise InputError(
+                f"target_from: {target_from}'s target reads {key!r} of shape {space.shape}, "
+                f"which {run}'s world does not give it; allowed: runs whose target "
+                "observations have the same shapes"
+            )
+    team_agents = load_agents(cfg, ckpt, list(TEAM), run)
+    target_agents = load_agents(other_cfg, other_ckpt, [TARGET], target_from)
+    actor = JointActor(NetworkActor(team_agents, sampled), NetworkActor(target_agents, sampled))
+    env = VectorTrackingEnv(env_cfg, min(num_envs, episodes), target_policy=None, autoreset=False)
+    try:
+        log = play_episodes(env, episodes, actor, seed)
+    finally:
+        env.close()
+    return {
+        "run": str(run),
+        "checkpoint": checkpoint,
+        "update": ckpt["counters"]["update"],
+        "env_steps": ckpt["counters"]["env_steps"],
+        "team": "self (trained team)",
+        "target": f"{target_from} (trained target, last checkpoint)",
+        "target_from": str(target_from),
+        "actions": "sampled" if sampled else "mean",
+        "fix_own": None,
+        "fix_others": None,
         "env_overrides": dict(env_overrides or {}),
         **log.summary(),
     }

@@ -22,7 +22,15 @@ from typing import Any
 
 from tqdm import tqdm
 
-from needsrl.configs import InputError, apply_overrides, check, load_yaml, save_yaml, to_dict
+from needsrl.configs import (
+    InputError,
+    apply_overrides,
+    check,
+    load_yaml,
+    save_yaml,
+    to_dict,
+    write_text_atomic,
+)
 from needsrl.experiments.sweep_backends import BACKENDS, Job, is_finished, run_jobs
 from needsrl.training.checkpoint import config_differences, read_resume
 from needsrl.training.config import RESUMABLE, TrainConfig
@@ -282,9 +290,7 @@ def summary_rows(
 
 def write_summary(path: Path, rows: list[dict[str, Any]]) -> None:
     """Write ``rows`` as JSON lines, atomically (a reader never sees half a file)."""
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text("".join(json.dumps(row) + "\n" for row in rows))
-    os.replace(tmp, path)
+    write_text_atomic(path, "".join(json.dumps(row) + "\n" for row in rows))
 
 
 def run_sweep(

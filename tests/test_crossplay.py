@@ -1,0 +1,83 @@
+"""Cross-play: one run's team against another run's learned target, and the sweep matrix."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from test_ppo import SMALL_ENV, small
+
+from needsrl.configs import InputError, apply_overrides
+from needsrl.experiments import crossplay
+from needsrl.experiments.evaluate import evaluate_run
+from needsrl.training.trainer import Trainer
+
+
+def _train(folder, **overrides):
+    t = Trainer(small(**overrides), folder)
+    t.run(progress=False)
+    t.close()
+    return folder
+
+
+@pytest.fixture(scope="module")
+def sweep(tmp_path_factory):
+    root = tmp_path_factory.mktemp("sweep")
+    _train(root / "a-s1", seed=1)
+    _train(root / "b-s2", seed=2)
+    return root
+
+
+def test_a_run_against_its_own_target_by_target_from_scores_as_its_own_evaluation(sweep):
+    run = sweep / "a-s1"
+    own = evaluate_run(run, episodes=2)
+    cross = evaluate_run(run, episodes=2, target_from=run)
+    for key in ("success_rate", "tracked_fraction", "team_return", "returns"):
+        assert cross[key] == own[key], key
+    other = evaluate_run(run, episodes=2, target_from=sweep / "b-s2")
+    assert other["target_from"] == str(sweep / "b-s2")
+    assert other["returns"]["target_0"] != own["returns"]["target_0"]  # another network
+
+
+def test_cross_play_refuses_what_it_cannot_play(sweep, tmp_path):
+    run = sweep / "a-s1"
+    with pytest.raises(InputError, match="team self"):
+        evaluate_run(run, episodes=1, target_from=run, team="greedy_pursuit")
+    scripted = _train(tmp_path / "scripted", target="evasive")
+    with pytest.raises(InputError, match="no target network"):
+        evaluate_run(run, episodes=1, target_from=scripted)
+    oracle_env = apply_overrides(SMALL_ENV, {"target_knows_pursuers": True})
+    oracle = _train(tmp_path / "oracle", env=oracle_env)
+    with pytest.raises(InputError, match="same shapes"):
+        evaluate_run(run, episodes=1, target_from=oracle)
+
+
+def test_the_matrix_fills_every_pair_caches_it_and_groups_by_variant(sweep, monkeypatch):
+    rows = crossplay.crossplay_matrix(sweep, episodes=2, progress=False)
+    assert [(r["team_run"], r["target_run"]) for r in rows] == [
+        ("a-s1", "a-s1"),
+        ("a-s1", "b-s2"),
+        ("b-s2", "a-s1"),
+        ("b-s2", "b-s2"),
+    ]
+    diagonal = evaluate_run(sweep / "b-s2", episodes=2)
+    assert rows[3]["team_return"] == diagonal["team_return"]
+    assert {r["team_variant"] for r in rows} == {"a", "b"}
+
+    def no_evaluation(*args, **kwargs):
+        raise AssertionError("a cached pair was evaluated again")
+
+    monkeypatch.setattr(crossplay, "evaluate_run", no_evaluation)
+    assert crossplay.crossplay_matrix(sweep, episodes=2, progress=False) == rows
+    report = crossplay.run_crossplay(sweep, episodes=2, progress=False)
+    assert "| a | b | 1 |" in report
+    assert (sweep / "crossplay.png").stat().st_size > 0
+    cache = json.loads((sweep / "crossplay.json").read_text())
+    assert len(cache) == 4
+
+
+def test_a_folder_without_runs_is_refused(tmp_path):
+    with pytest.raises(InputError, match="no run folders"):
+        crossplay.sweep_runs(tmp_path)
+    with pytest.raises(InputError, match="not a folder"):
+        crossplay.sweep_runs(tmp_path / "missing")

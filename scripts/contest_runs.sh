@@ -3,7 +3,7 @@
 # skipped, an interrupted one resumes exactly. (intercept-*, greedysparring-s7 and occluded-*
 # ran with target sparring on, the default while they were made; it is off now.) Usage: scripts/contest_runs.sh LANE [OUT]
 # (lanes a and b split the runs; run both side by side, one torch thread each; c to e: the rest;
-# occluded-s1 and -s2 were then resumed to 3M: `needsrl train --resume DIR total_env_steps=3000000`).
+# occluded-s1 and -s2 were then resumed to 2M: `needsrl train --resume DIR total_env_steps=2000000`).
 set -euo pipefail
 lane=${1:?lane a or b}
 out=${2:-runs/i9}

@@ -4,6 +4,7 @@ needs interventions (Fig. 3); evaluation and rendering share one episode loop.""
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -191,6 +192,30 @@ def test_render_plays_evaluation_episode_zero(run, tmp_path):
     assert main(["render", "--run", str(run), "--out", str(tmp_path / "file")]) == 2
     assert main(["render", "--out", str(tmp_path / "file")]) == 2  # scripted episodes
     assert main(["train", "--out", str(tmp_path / "file"), "--quiet"]) == 2
+
+
+def test_render_shows_the_predictions_beside_the_shares_they_predict(run, tmp_path):
+    import csv
+
+    from needsrl.experiments.render_run import render_run
+
+    shown = render_run(run, tmp_path, target="self")
+    rows = list(csv.DictReader(open(shown["predictions_csv"])))
+    needs = list(csv.DictReader(open(shown["needs_csv"])))
+    steps = len(needs) // 3
+    assert len(rows) == 3 * steps  # every robot of this run acts
+    target_shares = [
+        [float(r[f"share_{n}"]) for n in "ERG"] for r in needs if r["agent"] == "target_0"
+    ]
+    team = {a: [r for r in rows if r["agent"] == a] for a in ("uav_0", "ugv_0")}
+    for a, series in team.items():
+        # Decision t saw the state after step t (needs CSV step t): the target's true shares.
+        for t in range(1, steps):
+            truth = [float(series[t][f"true_{n}"]) for n in "ERG"]
+            assert truth == pytest.approx(target_shares[t - 1], abs=1e-5), (a, t)
+    for e in shown["prediction_errors"].values():
+        assert set(e) == {"predicted", "aligned", "mean_truth"} and all(v >= 0 for v in e.values())
+    assert Path(shown["predictions_plot"]).stat().st_size > 0
 
 
 def test_a_negative_seed_is_refused_by_name(tmp_path):

@@ -17,7 +17,7 @@ import numpy as np
 import torch
 
 from needsrl.agents.networks import LSTMState
-from needsrl.agents.runtime import NeedsAgents, to_torch
+from needsrl.agents.runtime import Decision, NeedsAgents, to_torch
 from needsrl.configs import InputError
 from needsrl.env.vector import VectorTrackingEnv
 from needsrl.policies import make_policy, reset_policy
@@ -44,6 +44,8 @@ class NetworkActor:
         self.states: dict[str, LSTMState] = {}
         self.starts = torch.ones(0)
         self.names: list[str] = []
+        self.last: dict[str, Decision] = {}
+        """The decisions of the latest call (predictions included), per agent."""
 
     def reset(self, env: VectorTrackingEnv, seed: int) -> None:
         # The env's agents that have a network here (JointActor gives the rest to others).
@@ -61,6 +63,7 @@ class NetworkActor:
             )
         self.states = {a: d.state for a, d in dec.items()}
         self.starts = torch.zeros_like(self.starts)
+        self.last = dec
         return {a: d.action.numpy() for a, d in dec.items()}
 
 

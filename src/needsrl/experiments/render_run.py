@@ -1,4 +1,5 @@
-"""Play one evaluation episode of a trained run and write its GIF, needs plot and needs CSV.
+"""Play one evaluation episode of a trained run and write its GIF, needs plot and needs CSV,
+and what its needs predictors made of the episode (``render.predictions``).
 
 The episode is evaluation episode ``episode`` (0 by default) of ``needsrl evaluate``: the
 same loop, seeds and target policy, in a one-world env.
@@ -17,9 +18,16 @@ from needsrl.env.vector import VectorTrackingEnv
 from needsrl.experiments.episodes import NetworkActor, play_episodes
 from needsrl.experiments.evaluate import EVAL_SEED, load_agents, load_run, opponent
 from needsrl.render.episode import EpisodeRecord, plot_needs, write_gif, write_needs_csv
-from needsrl.world.config import ROBOTS, TARGET
+from needsrl.render.predictions import PredictionRecord, plot_predictions, write_predictions_csv
+from needsrl.world.config import ROBOTS, TARGET, TEAM
 
-OUTPUTS = ("episode.gif", "episode_needs.png", "episode_needs.csv")
+OUTPUTS = (
+    "episode.gif",
+    "episode_needs.png",
+    "episode_needs.csv",
+    "episode_predictions.png",
+    "episode_predictions.csv",
+)
 """The files render_run writes into its output folder."""
 
 
@@ -56,10 +64,25 @@ def render_run(
             log["rewards"][a].append(float(values["reward"]))
         tracked.append(bool(infos[env.possible_agents[0]]["tracked"][0]))
 
+    preds: dict[str, dict[str, list]] = {k: {} for k in ("truth", "predicted", "aligned")}
+
     class Recording(NetworkActor):
         def reset(self, env: VectorTrackingEnv, seed: int) -> None:
             super().reset(env, seed)
+            self.env = env
             frames.append(env.render_frame(0))  # the start, before the first step
+
+        def __call__(self, obs: dict) -> dict:
+            # The other side's shares at the state this decision sees: the training label.
+            shares = {a: v["shares"] for a, v in self.env.robot_needs(0).items()}
+            team = np.mean([shares[a] for a in TEAM], axis=0)
+            actions = super().__call__(obs)
+            for a, d in self.last.items():
+                truth = team if a == TARGET else shares[TARGET]
+                preds["truth"].setdefault(a, []).append(truth)
+                preds["predicted"].setdefault(a, []).append(d.prediction[0].numpy().copy())
+                preds["aligned"].setdefault(a, []).append(d.aligned[0].numpy().copy())
+            return actions
 
     try:
         result = play_episodes(env, 1, Recording(agents), seed + episode, on_step=record)
@@ -76,11 +99,17 @@ def render_run(
         tracked_fraction=float(result.tracked_fraction[0]),
         returns={a: float(r.sum()) for a, r in rewards.items()},
     )
+    predictions = PredictionRecord(
+        **{k: {a: np.array(v) for a, v in series.items()} for k, series in preds.items()}
+    )
     out.mkdir(parents=True, exist_ok=True)
     return {
         "video": str(write_gif(record_.frames, out / OUTPUTS[0])),
         "needs_plot": str(plot_needs(record_, out / OUTPUTS[1])),
         "needs_csv": str(write_needs_csv(record_, out / OUTPUTS[2])),
+        "predictions_plot": str(plot_predictions(predictions, out / OUTPUTS[3])),
+        "predictions_csv": str(write_predictions_csv(predictions, out / OUTPUTS[4])),
+        "prediction_errors": predictions.errors(),
         "checkpoint": checkpoint,
         "episode": episode,
         "target": scripted or "self (trained target)",

@@ -233,6 +233,13 @@ class VectorTrackingEnv:
             raise NotImplementedError("applied_actions needs the in-process vector env")
         return self._core.last_action.copy()
 
+    def trails(self) -> np.ndarray:
+        """Every world's positions ``[num_envs, max_steps + 1, 3, 2]`` (ROBOTS order) from
+        its episode's start up to its current step; later rows are stale (in-process only)."""
+        if self._core is None:
+            raise NotImplementedError("trails needs the in-process vector env (workers=0)")
+        return self._core.trails.copy()
+
     def render_frame(self, index: int = 0) -> np.ndarray:
         """World ``index`` as an RGB frame ``[H, W, 3]`` with its trails (in-process only)."""
         if self._core is None:

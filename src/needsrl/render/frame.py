@@ -198,6 +198,9 @@ def draw_frame(state: WorldState, trail: np.ndarray, comm_link: bool) -> np.ndar
         uv = np.stack([(trail[..., 0] + px.half) * px.ppm, (px.half - trail[..., 1]) * px.ppm], -1)
         for i, agent in enumerate(ROBOTS):
             draw.line([tuple(p) for p in uv[:, i].tolist()], TRAIL_COLOURS[agent], 2)
+            # The start, as a hollow square in the trail's colour (the disc marks the end).
+            u, v = uv[0, i]
+            draw.rectangle([u - 4, v - 4, u + 4, v + 4], outline=TRAIL_COLOURS[agent], width=2)
     _draw_views(draw, state, px)
     if comm_link:
         _dashed(draw, px(*state.positions[UAV]), px(*state.positions[UGV]), LINK)

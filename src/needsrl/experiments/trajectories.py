@@ -10,14 +10,19 @@ from __future__ import annotations
 import numpy as np
 
 from needsrl.env.vector import VectorTrackingEnv
-from needsrl.experiments.episodes import Actor, EpisodeLog, play_episodes
+from needsrl.experiments.episodes import Actor, EpisodeLog, StepHook, play_episodes
 
 
 def play_paths(
-    env: VectorTrackingEnv, episodes: int, actor: Actor, seed: int
+    env: VectorTrackingEnv,
+    episodes: int,
+    actor: Actor,
+    seed: int,
+    on_step: StepHook | None = None,
 ) -> tuple[EpisodeLog, np.ndarray]:
     """``play_episodes`` plus the paths ``[episodes, T + 1, 3, 2]`` (start, then each step;
-    robots in ``ROBOTS`` order). ``env`` must be in-process with ``autoreset=False``."""
+    robots in ``ROBOTS`` order). ``env`` must be in-process with ``autoreset=False``.
+    ``on_step`` is called after each step too (e.g. to draw a batch's last frame)."""
     if env.autoreset:
         raise ValueError("play_paths needs autoreset=False (the last step's paths stay)")
     batches: list[np.ndarray] = []
@@ -26,6 +31,8 @@ def play_paths(
     def keep(env: VectorTrackingEnv, rewards: dict, infos: dict) -> None:
         if infos[env.possible_agents[0]]["step"][0] >= steps:  # the batch's last step
             batches.append(env.trails())
+        if on_step is not None:
+            on_step(env, rewards, infos)
 
     log = play_episodes(env, episodes, actor, seed, on_step=keep)
     paths = np.concatenate(batches)[:episodes]

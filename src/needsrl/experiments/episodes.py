@@ -9,7 +9,8 @@ the ``random`` team draw one batch at a time, so they depend on the batch size.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -152,6 +153,26 @@ def play_episodes(
     """Play ``episodes`` episodes in batches of ``env.num_envs`` worlds (see module doc)."""
     if not isinstance(episodes, int) or isinstance(episodes, bool) or episodes < 1:
         raise InputError(f"episodes: got {episodes!r}; allowed: an integer >= 1")
+    with one_torch_thread():
+        return _play(env, episodes, actor, seed, on_step)
+
+
+@contextmanager
+def one_torch_thread() -> Iterator[None]:
+    """Torch on one thread inside, restored after: evaluation batches are small, and on a
+    shared machine a second thread fights the other processes for the cores (measured 8x
+    slower beside a training run; the trainer's inference runs on one thread too)."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(threads)
+
+
+def _play(
+    env: VectorTrackingEnv, episodes: int, actor: Actor, seed: int, on_step: StepHook | None
+) -> EpisodeLog:
     n, agents = env.num_envs, env.possible_agents
     team = [a for a in TEAM if a in agents]
     log = EpisodeLog(returns={a: [] for a in agents}, in_view={a: [] for a in team})

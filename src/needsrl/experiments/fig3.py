@@ -35,7 +35,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import torch
 from tqdm import tqdm
 
 from needsrl.agents.networks import FixedNeeds
@@ -252,17 +251,12 @@ def run_fig3(
     per_run: list[list[dict[str, float]]] = []
     frames: list[np.ndarray] = []
     bar = tqdm(total=len(runs) * len(cells), desc="fig3 cells", disable=not progress)
-    threads = torch.get_num_threads()
-    # One thread: these batches are tiny, and on a shared machine extra threads fight the
-    # other processes for the cores (measured 8x slower with 2 threads beside a training run).
-    torch.set_num_threads(1)
     try:
         for r, (run, (cfg, ckpt)) in enumerate(zip(runs, loaded, strict=True)):
             numbers, drawn = _play_run(run, cfg, ckpt, scripted[r], cells, episodes, r == 0, bar)
             per_run.append(numbers)
             frames += drawn  # run 0 alone draws
     finally:
-        torch.set_num_threads(threads)
         bar.close()
 
     def cell(c: int) -> dict[str, Any]:

@@ -1,0 +1,266 @@
+"""``needsrl reproduce fig4``: the paper's All-, Own-, Others- and None-Needs comparison.
+
+One sweep (``OUT/runs``) trains every variant of the team's needs model
+(``team_agent.needs_mode``; the target keeps its full model in every run) with the same
+hyperparameters over the same seeds; then, from those runs:
+
+- **4a** ``fig4a.png``: the team's return per episode against env-steps, mean and a 95%
+  bootstrap band over seeds per variant, in the worlds against the learning target
+  (``charts/team_return``) and against the scripted evader (``charts/team_return_sparring``).
+- **4b** ``fig4b.png``: evaluation episode 0 of each variant's first seed against its own
+  learned target: the UAV, UGV and target paths over the obstacles (squares: starts; discs:
+  ends).
+- **4c** ``fig4c.png``: success over ``episodes`` evaluation episodes of 100 steps per
+  variant, every seed a point, the mean and its interval; against each run's own learned
+  target and against the scripted ``evasive`` and ``flee``.
+- **claims** ``claims.md`` / ``claims.json``: each claim of Fig. 4 with its statistic,
+  interval and verdict (:mod:`needsrl.experiments.claims`), and ``fig4.json`` with every
+  number behind the figures.
+
+Everything resumes: the sweep skips finished runs, and each run's evaluations are cached
+in ``RUN/fig4_eval.json`` while its checkpoint and the episode count stay the same.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from needsrl.configs import InputError, write_text_atomic
+from needsrl.experiments.claims import claims_json, claims_markdown, fig4_claims, interval
+from needsrl.experiments.evaluate import evaluate_run
+from needsrl.experiments.sweep import SweepSpec, plan, run_sweep
+
+VARIANTS = ("all", "own", "others", "none")
+"""The team's needs models of Fig. 4 (``team_agent.needs_mode``)."""
+GRID_FIELD = "team_agent.needs_mode"
+CURVES = {
+    "against the learning target": "charts/team_return",
+    "against the scripted evader": "charts/team_return_sparring",
+}
+"""Fig. 4a's panels: the metric of each world kind."""
+OPPONENTS = ("self", "evasive", "flee")
+"""Fig. 4c's opponents: each run's own learned target, then scripted evaders."""
+DEFAULT_ENV_STEPS = 2_000_000
+"""Env-steps per run: where the default run's return against the scripted evader has
+flattened (BENCHMARKS.md; the report says how flat All-Needs' curve ends)."""
+QUICK = {
+    "num_envs": 4,  # one of them a sparring world (the default fraction, 0.25)
+    "rollout_steps": 40,
+    "seq_len": 10,
+    "minibatches": 2,
+    "epochs": 1,
+    "select_episodes": 2,
+    "env.max_steps": 20,
+    "env.n_obstacles": 9,
+}
+"""``--quick``: the same pipeline on a tiny world and budget (a test of the pipeline)."""
+QUICK_ENV_STEPS = 4 * 40 * 2
+"""``--quick``'s env-steps per run: two updates."""
+
+
+def fig4_spec(env_steps: int, seeds: int, scenario: str = "paper", quick: bool = False):
+    """The sweep of Fig. 4: every variant x ``seeds`` seeds (0 to seeds - 1)."""
+    if not isinstance(seeds, int) or seeds < 2:
+        raise InputError(f"--seeds: got {seeds!r}; allowed: an integer >= 2 (intervals need 2)")
+    base: dict[str, Any] = {"total_env_steps": env_steps, "env.scenario": scenario}
+    if quick:
+        base.update(QUICK)
+    return SweepSpec(
+        name="fig4", base=base, grid={GRID_FIELD: list(VARIANTS)}, seeds=tuple(range(seeds))
+    )
+
+
+def read_curve(run: Path, metric: str) -> tuple[np.ndarray, np.ndarray]:
+    """``(env-steps, values)`` of one metric from a run's metrics.jsonl (logged points)."""
+    steps, values = [], []
+    with open(run / "metrics.jsonl") as fh:
+        for line in fh:
+            rec = json.loads(line)
+            if metric in rec and np.isfinite(rec[metric]):
+                steps.append(rec["global_step"])
+                values.append(rec[metric])
+    if not steps:
+        raise InputError(f"{run}/metrics.jsonl: no {metric!r} logged")
+    return np.asarray(steps, dtype=np.float64), np.asarray(values, dtype=np.float64)
+
+
+def evaluations(run: Path, episodes: int) -> dict[str, dict[str, Any]]:
+    """The run's team against every opponent of 4c (mean actions), cached in the run."""
+    cache = run / "fig4_eval.json"
+    steps = json.loads((run / "metrics.jsonl").read_text().splitlines()[-1])["global_step"]
+    key = {"episodes": episodes, "env_steps": steps, "opponents": list(OPPONENTS)}
+    if cache.is_file():
+        saved = json.loads(cache.read_text())
+        if saved.get("key") == key:
+            return saved["results"]
+    results = {}
+    for target in OPPONENTS:
+        r = evaluate_run(run, episodes, target=target)
+        results[target] = {k: r[k] for k in ("success_rate", "tracked_fraction", "team_return")}
+    write_text_atomic(cache, json.dumps({"key": key, "results": results}, indent=1))
+    return results
+
+
+def _band(curves: list[tuple[np.ndarray, np.ndarray]], points: int = 40) -> tuple:
+    """Mean and 95% bootstrap band over seeds on a common env-step grid (interpolated)."""
+    end = min(s[-1] for s, _ in curves)
+    grid = np.linspace(max(s[0] for s, _ in curves), end, points)
+    ys = np.stack([np.interp(grid, s, _smooth(v)) for s, v in curves])
+    bands = np.array([interval((ys[:, j],), _mean) for j in range(points)])  # [points, 3]
+    mean, low, high = bands.T
+    return grid, mean, low, high
+
+
+def _mean(x: np.ndarray, axis: int = -1) -> np.ndarray:
+    return x.mean(axis)
+
+
+def _smooth(values: np.ndarray, window: int = 10) -> np.ndarray:
+    """A trailing moving average (same length), so single updates' noise does not draw."""
+    c = np.cumsum(np.insert(values, 0, 0.0))
+    end = np.arange(1, len(values) + 1)
+    start = np.maximum(end - window, 0)
+    return (c[end] - c[start]) / (end - start)
+
+
+def plot_curves(curves: dict[str, dict[str, list]], path: Path) -> None:
+    """Fig. 4a: a panel per world kind, a mean curve and band per variant."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(11, 4), layout="constrained")
+    axes = fig.subplots(1, len(CURVES), squeeze=False)[0]
+    for ax, (title, metric) in zip(axes, CURVES.items(), strict=True):
+        for variant in VARIANTS:
+            grid, mean, low, high = _band(curves[metric][variant])
+            (line,) = ax.plot(grid, mean, label=f"{variant.capitalize()}-Needs")
+            ax.fill_between(grid, low, high, color=line.get_color(), alpha=0.2, linewidth=0)
+        ax.set_title(f"team return per episode, {title}", fontsize=10)
+        ax.set_xlabel("env-steps")
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("team return (mean, 95% bootstrap band over seeds)")
+    axes[0].legend()
+    fig.savefig(path, dpi=100)
+
+
+def plot_paths(frames: dict[str, np.ndarray], path: Path) -> None:
+    """Fig. 4b: each variant's evaluation episode 0, one panel per variant."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(3.2 * len(frames), 3.6), layout="constrained")
+    axes = fig.subplots(1, len(frames), squeeze=False)[0]
+    for ax, (variant, frame) in zip(axes, frames.items(), strict=True):
+        ax.imshow(frame)
+        ax.set_title(f"{variant.capitalize()}-Needs", fontsize=10)
+        ax.axis("off")
+    fig.suptitle("Evaluation episode 0 (UAV, UGV, target paths; squares: starts)")
+    fig.savefig(path, dpi=100)
+
+
+def plot_success(success: dict[str, dict[str, list[float]]], path: Path) -> None:
+    """Fig. 4c: a panel per opponent; every seed a point, the mean and its interval."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(4 * len(OPPONENTS), 3.6), layout="constrained")
+    axes = fig.subplots(1, len(OPPONENTS), squeeze=False)[0]
+    for ax, opponent in zip(axes, OPPONENTS, strict=True):
+        for i, variant in enumerate(VARIANTS):
+            values = success[opponent][variant]
+            m, lo, hi = interval((values,), _mean)
+            ax.scatter(np.full(len(values), i) + np.linspace(-0.1, 0.1, len(values)), values, s=14)
+            ax.errorbar(i + 0.25, m, yerr=[[m - lo], [hi - m]], fmt="o", color="black", capsize=3)
+        ax.set_xticks(range(len(VARIANTS)), [v.capitalize() for v in VARIANTS])
+        name = "its own learned target" if opponent == "self" else opponent
+        ax.set_title(f"success against {name}", fontsize=10)
+        ax.set_ylim(-0.05, 1.05)
+        ax.grid(alpha=0.3)
+    fig.savefig(path, dpi=100)
+
+
+def last_frame(run: Path, episode: int = 0) -> np.ndarray:
+    """Evaluation episode ``episode`` of the run's team against its own target, drawn at
+    its last step (obstacles, every path, starts and ends)."""
+    from needsrl.env.core import acting_robots
+    from needsrl.env.vector import VectorTrackingEnv
+    from needsrl.experiments.episodes import NetworkActor, play_episodes
+    from needsrl.experiments.evaluate import EVAL_SEED, load_agents, load_run, opponent
+
+    cfg, ckpt = load_run(run)
+    scripted = opponent(cfg, "self")
+    agents = load_agents(cfg, ckpt, acting_robots(cfg.env, scripted), run)
+    env = VectorTrackingEnv(cfg.env, 1, target_policy=scripted, autoreset=False)
+    frames: list[np.ndarray] = []
+
+    def keep(env: VectorTrackingEnv, rewards: dict, infos: dict) -> None:
+        if infos[env.possible_agents[0]]["step"][0] >= cfg.env.max_steps:
+            frames.append(env.render_frame(0))
+
+    try:
+        play_episodes(env, 1, NetworkActor(agents), EVAL_SEED + episode, on_step=keep)
+    finally:
+        env.close()
+    return frames[-1]
+
+
+def run_fig4(
+    out: str | Path,
+    seeds: int = 5,
+    env_steps: int = DEFAULT_ENV_STEPS,
+    episodes: int = 100,
+    scenario: str = "paper",
+    workers: int | None = None,
+    backend: str = "local",
+    quick: bool = False,
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Train (or resume) the sweep in ``OUT/runs``, then write the figures and the claims
+    into ``OUT``; returns the numbers of ``fig4.json``."""
+    out = Path(out)
+    spec = fig4_spec(env_steps, seeds, scenario, quick)
+    run_sweep(spec, out / "runs", workers=workers, backend=backend, progress=progress)
+    runs = {v: [] for v in VARIANTS}
+    for r in plan(spec):
+        runs[r.values[GRID_FIELD]].append(out / "runs" / r.name)
+    curves = {
+        metric: {v: [read_curve(run, metric) for run in rs] for v, rs in runs.items()}
+        for metric in CURVES.values()
+    }
+    evals = {v: [evaluations(run, episodes) for run in rs] for v, rs in runs.items()}
+    success = {
+        o: {v: [e[o]["success_rate"] for e in evals[v]] for v in VARIANTS} for o in OPPONENTS
+    }
+    claims = fig4_claims(curves[CURVES["against the learning target"]], success["self"])
+    plot_curves(curves, out / "fig4a.png")
+    plot_paths({v: last_frame(rs[0]) for v, rs in runs.items()}, out / "fig4b.png")
+    plot_success(success, out / "fig4c.png")
+    all_curve = curves[CURVES["against the learning target"]]["all"]
+    result = {
+        "seeds": seeds,
+        "env_steps": env_steps,
+        "episodes": episodes,
+        "scenario": scenario,
+        "quick": quick,
+        "flattening": flattening(all_curve),
+        "evaluations": evals,
+        "claims": claims_json(claims),
+    }
+    write_text_atomic(out / "fig4.json", json.dumps(result, indent=1))
+    write_text_atomic(out / "claims.json", json.dumps(claims_json(claims), indent=1))
+    write_text_atomic(out / "claims.md", claims_markdown(claims) + "\n")
+    return result
+
+
+def flattening(curves: list[tuple[np.ndarray, np.ndarray]]) -> dict[str, float]:
+    """How flat a variant's mean curve ends: its rise over the last quarter of the budget
+    as a fraction of its whole rise (near 0: flattened)."""
+    grid, mean, _, _ = _band(curves, points=41)
+    rise = mean[-1] - mean[0]
+    last_quarter = mean[-1] - mean[30]
+    return {
+        "whole_rise": float(rise),
+        "last_quarter_rise": float(last_quarter),
+        "last_quarter_fraction": float(last_quarter / rise) if rise else float("nan"),
+    }

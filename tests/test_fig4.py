@@ -1,0 +1,99 @@
+"""Fig. 4's claims as statistics with verdicts, and the reproduce pipeline on a tiny budget."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from needsrl.cli.main import main
+from needsrl.experiments import fig4
+from needsrl.experiments.claims import (
+    INCONCLUSIVE,
+    NOT_REPRODUCED,
+    REPRODUCED,
+    fig4_claims,
+    steps_to,
+)
+
+STEPS = np.arange(1, 101) * 1000.0
+
+
+def _curves(levels: dict[str, float], rate: dict[str, float], seeds: int = 5):
+    """Per variant, ``seeds`` noisy saturating curves rising to ``levels`` at ``rate``."""
+    rng = np.random.default_rng(0)
+    return {
+        v: [
+            (STEPS, levels[v] * (1 - np.exp(-rate[v] * STEPS / 1e4)) + rng.normal(0, 0.5, 100))
+            for _ in range(seeds)
+        ]
+        for v in levels
+    }
+
+
+def test_the_claims_hold_where_the_data_says_so():
+    curves = _curves(
+        {"all": 50.0, "own": 30.0, "others": 25.0, "none": 5.0},
+        {"all": 1.0, "own": 0.5, "others": 0.2, "none": 0.5},
+    )
+    curves["others"] = [  # Others-Needs varies across seeds
+        (s, r * k) for (s, r), k in zip(curves["others"], [0.4, 0.8, 1.2, 1.6, 1.9], strict=True)
+    ]
+    success = {
+        "all": [1.0] * 5,
+        "own": [0.9, 0.95, 0.92, 0.9, 0.93],
+        "others": [0.5, 0.6, 0.4, 0.55, 0.5],
+        "none": [0.1] * 5,
+    }
+    claims = fig4_claims(curves, success)
+    assert [c.verdict for c in claims] == [REPRODUCED] * 5, claims
+
+
+def test_the_claims_fail_where_the_data_says_otherwise():
+    curves = _curves(
+        {"all": 20.0, "own": 50.0, "others": 50.0, "none": 50.0},
+        {"all": 0.2, "own": 1.0, "others": 1.0, "none": 1.0},
+    )
+    success = {"all": [1.0] * 5, "own": [0.2] * 5, "others": [0.9] * 5, "none": [1.0] * 5}
+    claims = fig4_claims(curves, success)
+    verdicts = [c.verdict for c in claims]
+    assert verdicts[0] == NOT_REPRODUCED  # others end higher
+    assert verdicts[1] == NOT_REPRODUCED  # others are faster
+    assert verdicts[2] == NOT_REPRODUCED  # None-Needs reaches All's level
+    assert verdicts[4] == NOT_REPRODUCED
+    for c in claims:
+        assert c.low <= c.value <= c.high
+
+
+def test_equal_variants_are_inconclusive_and_a_curve_that_never_arrives_is_censored():
+    one = _curves({"all": 30.0}, {"all": 0.5})["all"]
+    same = {v: one for v in fig4.VARIANTS}  # the very same runs: every difference is 0
+    claims = fig4_claims(same, {v: [1.0, 0.9, 1.0] for v in fig4.VARIANTS})
+    assert claims[0].verdict == INCONCLUSIVE and claims[4].verdict == INCONCLUSIVE
+    assert steps_to(STEPS, np.zeros(100), tau=1.0) == STEPS[-1]
+    with pytest.raises(ValueError, match="variant 'none'"):
+        fig4_claims({v: same[v] for v in ("all", "own", "others")}, {v: [1.0] for v in same})
+
+
+def test_reproduce_fig4_quick_writes_figures_and_claims_and_resumes(tmp_path, monkeypatch):
+    out = tmp_path / "fig4"
+    args = ["reproduce", "fig4", "--out", str(out), "--quick", "--seeds", "2"]
+    assert main([*args, "--episodes", "2", "--workers", "1", "--quiet"]) == 0
+    for name in ("fig4a.png", "fig4b.png", "fig4c.png", "claims.md", "claims.json", "fig4.json"):
+        assert (out / name).stat().st_size > 0, name
+    result = json.loads((out / "fig4.json").read_text())
+    assert set(result["evaluations"]) == set(fig4.VARIANTS)
+    assert all(len(seeds) == 2 for seeds in result["evaluations"].values())
+    claims = json.loads((out / "claims.json").read_text())
+    assert len(claims) == 5 and {c["verdict"] for c in claims} <= {
+        REPRODUCED,
+        NOT_REPRODUCED,
+        INCONCLUSIVE,
+    }
+    # Again: nothing is trained or evaluated twice.
+    monkeypatch.setattr(fig4, "evaluate_run", lambda *a, **k: pytest.fail("evaluated again"))
+    before = (out / "runs" / "needs_mode=all-s0" / "metrics.jsonl").read_text()
+    assert main([*args, "--episodes", "2", "--workers", "1", "--quiet"]) == 0
+    assert (out / "runs" / "needs_mode=all-s0" / "metrics.jsonl").read_text() == before
+    assert main([*args, "--seeds", "1"]) == 2  # intervals need two seeds

@@ -97,3 +97,12 @@ def test_reproduce_fig4_quick_writes_figures_and_claims_and_resumes(tmp_path, mo
     assert main([*args, "--episodes", "2", "--workers", "1", "--quiet"]) == 0
     assert (out / "runs" / "needs_mode=all-s0" / "metrics.jsonl").read_text() == before
     assert main([*args, "--seeds", "1"]) == 2  # intervals need two seeds
+    # Fig. 3 from the same folder's All-Needs runs, and its refusals.
+    monkeypatch.undo()
+    fig3 = ["reproduce", "fig3", "--out", str(tmp_path / "fig3"), "--quick", "--quiet"]
+    assert main([*fig3, "--sweep", str(out)]) == 0
+    assert (tmp_path / "fig3" / "fig3a.png").stat().st_size > 0
+    assert main(fig3) == 2
+    assert (
+        main([*fig3, "--sweep", str(out), "--runs", str(out / "runs" / "needs_mode=all-s0")]) == 2
+    )

@@ -1,0 +1,114 @@
+"""``needsrl sweep``, ``needsrl reproduce fig3|fig4`` and ``needsrl crossplay``: many runs."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from needsrl.cli.common import positive
+from needsrl.configs import InputError
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from needsrl.experiments.sweep import SUMMARY_FILE, run_sweep
+
+    rows = run_sweep(
+        args.spec, args.out, workers=args.workers, backend=args.backend, progress=not args.quiet
+    )
+    done = sum(r["finished"] for r in rows)
+    print(f"sweep {args.out}: {done} of {len(rows)} runs finished; {args.out / SUMMARY_FILE}")
+    return 0
+
+
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    if args.figure == "fig4":
+        from needsrl.experiments.fig4 import QUICK_ENV_STEPS, run_fig4
+
+        steps = args.env_steps or (QUICK_ENV_STEPS if args.quick else None)
+        result = run_fig4(
+            args.out,
+            seeds=args.seeds,
+            episodes=args.episodes or 100,
+            scenario=args.scenario,
+            workers=args.workers,
+            backend=args.backend,
+            quick=args.quick,
+            progress=not args.quiet,
+            **({"env_steps": steps} if steps else {}),
+        )
+        print((args.out / "claims.md").read_text())
+        print(f"{args.out}: fig4a.png, fig4b.png, fig4c.png, claims.md, claims.json, fig4.json")
+        print(f"All-Needs' curve over the last quarter: {result['flattening']}")
+        return 0
+    from needsrl.experiments.fig3 import all_needs_runs, run_fig3
+
+    if args.runs and args.sweep:
+        raise InputError("reproduce fig3: --runs or --sweep, not both")
+    if not (args.runs or args.sweep):
+        raise InputError(
+            "reproduce fig3: --runs RUN ... (All-Needs run folders) or --sweep OUT (a fig4 "
+            "folder: its All-Needs runs)"
+        )
+    runs = args.runs or all_needs_runs(args.sweep / "runs")
+    run_fig3(
+        runs, args.out, episodes=args.episodes or 20, quick=args.quick, progress=not args.quiet
+    )
+    print((args.out / "fig3.md").read_text())
+    print(f"{args.out}: fig3a.png, fig3b.png, fig3.md, fig3.json")
+    return 0
+
+
+def cmd_crossplay(args: argparse.Namespace) -> int:
+    from needsrl.experiments.crossplay import run_crossplay
+
+    print(run_crossplay(args.sweep, episodes=args.episodes, progress=not args.quiet))
+    print(f"\n{args.sweep / 'crossplay.md'}, {args.sweep / 'crossplay.png'}")
+    return 0
+
+
+def add_experiment_commands(sub: Any) -> None:
+    """Add sweep, reproduce and crossplay to the parser's subcommands ``sub``."""
+    s = sub.add_parser(
+        "sweep", help="train a grid of config values x seeds, resumable, on a process pool or Ray"
+    )
+    s.add_argument("spec", type=Path, help="the sweep as YAML: base, grid, seeds (and a name)")
+    s.add_argument("--out", type=Path, required=True, help="sweep folder: one run folder per run")
+    s.add_argument(
+        "--workers", type=positive, help="runs side by side (default: the machine's cores)"
+    )
+    s.add_argument(
+        "--backend",
+        choices=["local", "ray"],
+        default="local",
+        help='local: a process pool; ray: Ray tasks at RAY_ADDRESS or a local instance (pip install -e ".[ray]")',
+    )
+    s.add_argument("--quiet", action="store_true", help="no progress bar")
+    s.set_defaults(func=cmd_sweep)
+
+    r = sub.add_parser("reproduce", help="the paper's Fig. 3 or Fig. 4 over seeds, with its claims")
+    r.add_argument("figure", choices=["fig3", "fig4"])
+    r.add_argument(
+        "--out", type=Path, required=True, help="folder of the figures (and fig4's runs)"
+    )
+    r.add_argument("--seeds", type=int, default=5, help="seeds per variant (fig4)")
+    r.add_argument("--env-steps", type=positive, help="env-steps per run (fig4; default 2M)")
+    r.add_argument(
+        "--episodes", type=positive, help="evaluation episodes (fig4: 100; fig3: 20 per cell)"
+    )
+    r.add_argument("--scenario", default="paper", help="paper or occluded (fig4)")
+    r.add_argument("--workers", type=positive, help="runs side by side (fig4)")
+    r.add_argument("--backend", choices=["local", "ray"], default="local", help="fig4's sweep")
+    r.add_argument("--sweep", type=Path, help="fig3: a fig4 folder whose All-Needs runs to use")
+    r.add_argument("--runs", type=Path, nargs="+", help="fig3: All-Needs run folders")
+    r.add_argument("--quick", action="store_true", help="the same pipeline on a tiny budget")
+    r.add_argument("--quiet", action="store_true", help="no progress bars")
+    r.set_defaults(func=cmd_reproduce)
+
+    x = sub.add_parser(
+        "crossplay", help="every run's team against every run's target in a sweep folder"
+    )
+    x.add_argument("sweep", type=Path, help="a sweep's out folder (run folders NAME-sSEED)")
+    x.add_argument("--episodes", type=positive, default=100, help="episodes per pair")
+    x.add_argument("--quiet", action="store_true", help="no progress bar")
+    x.set_defaults(func=cmd_crossplay)

@@ -62,13 +62,17 @@ def cmd_bench(args: argparse.Namespace) -> int:
     elif args.what == "train":
         from needsrl.bench.train_bench import run_train_bench
 
-        print(run_train_bench(updates=args.updates))
+        print(run_train_bench(updates=args.updates or 8))
     elif args.what == "contest":
         from needsrl.bench.contest_bench import run_contest_bench
 
         if not args.runs:
             raise InputError("--runs: required for bench contest (one or more run folders)")
         print(run_contest_bench(args.runs, episodes=args.episodes or 100))
+    elif args.what == "sweep":
+        from needsrl.bench.sweep_bench import run_sweep_bench
+
+        print(run_sweep_bench(updates=args.updates or 20))
     elif args.what == "evasion-bound":
         from needsrl.bench.evasion_bound import run_evasion_bound
 
@@ -296,7 +300,9 @@ def build_parser() -> argparse.ArgumentParser:
     b = sub.add_parser(
         "bench", help="env speed, map/Bullet agreement, training speed, learning (BENCHMARKS.md)"
     )
-    b.add_argument("what", choices=["env", "maps", "train", "learn", "contest", "evasion-bound"])
+    b.add_argument(
+        "what", choices=["env", "maps", "train", "learn", "contest", "evasion-bound", "sweep"]
+    )
     b.add_argument("--runs", type=Path, nargs="+", help="run folders to score (contest)")
     b.add_argument("--scenario", default="paper", help="paper or occluded (learn, evasion-bound)")
     b.add_argument(
@@ -311,7 +317,9 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="only targets that keep clear of robots and obstacles (evasion-bound)",
     )
-    b.add_argument("--updates", type=_positive, default=8, help="timed PPO updates (train)")
+    b.add_argument(
+        "--updates", type=_positive, help="timed PPO updates (train: 8; sweep: 20 per run)"
+    )
     b.add_argument("--minutes", type=float, default=30.0, help="training budget (learn)")
     b.add_argument(
         "--env-steps", type=_positive, default=None, help="env-step budget instead (learn)"

@@ -19,7 +19,13 @@ from needsrl.configs import InputError, apply_overrides, load_yaml, to_dict
 from needsrl.env.core import acting_robots
 from needsrl.env.spaces import observation_spaces
 from needsrl.env.vector import VectorTrackingEnv
-from needsrl.experiments.episodes import JointActor, NetworkActor, ScriptedTeam, play_episodes
+from needsrl.experiments.episodes import (
+    Actor,
+    JointActor,
+    NetworkActor,
+    ScriptedTeam,
+    play_episodes,
+)
 from needsrl.policies import TARGET_POLICIES, TEAM_POLICIES
 from needsrl.training.checkpoint import check_belongs, load_checkpoint, load_network
 from needsrl.training.config import RESUMABLE, TrainConfig
@@ -165,23 +171,57 @@ def evaluate_run(
     if team not in allowed:
         raise InputError(f"team: got {team!r}; allowed: one of {allowed}")
     cfg, ckpt = load_run(run, checkpoint)
-    if target_from is not None:
-        return _crossplay(
-            cfg,
-            ckpt,
-            run,
-            target_from,
-            episodes,
-            sampled,
-            num_envs,
-            seed,
-            checkpoint,
-            team,
-            target,
-            env_overrides,
-        )
-    scripted = opponent(cfg, target)
     fixed = FixedNeeds(parse_shares("fix_own", fix_own), parse_shares("fix_others", fix_others))
+    if target_from is not None:
+        if team != "self" or target != "self":
+            raise InputError(
+                f"target_from: plays the run's trained team against {target_from}'s trained "
+                f"target; allowed only with team self and target self (got {team!r}, {target!r})"
+            )
+        scripted = None
+        env_cfg, actor = _crossplay_actor(
+            cfg, ckpt, run, target_from, fixed, sampled, env_overrides
+        )
+        target_label = f"{target_from} (trained target, last checkpoint)"
+    else:
+        scripted = opponent(cfg, target)
+        env_cfg, actor = _run_actor(cfg, ckpt, run, scripted, team, fixed, sampled, env_overrides)
+        target_label = scripted or "self (trained target)"
+    env = VectorTrackingEnv(
+        env_cfg, min(num_envs, episodes), target_policy=scripted, autoreset=False
+    )
+    try:
+        log = play_episodes(env, episodes, actor, seed)
+    finally:
+        env.close()
+    return {
+        "run": str(run),
+        "checkpoint": checkpoint,
+        "update": ckpt["counters"]["update"],
+        "env_steps": ckpt["counters"]["env_steps"],
+        "team": "self (trained team)" if team == "self" else team,
+        "target": target_label,
+        "target_from": None if target_from is None else str(target_from),
+        "actions": "sampled" if sampled else "mean",
+        "fix_own": _shares_list(fixed.own),
+        "fix_others": _shares_list(fixed.others),
+        "env_overrides": dict(env_overrides or {}),
+        **log.summary(),
+    }
+
+
+def _run_actor(
+    cfg: TrainConfig,
+    ckpt: dict,
+    run: str | Path,
+    scripted: str | None,
+    team: str,
+    fixed: FixedNeeds,
+    sampled: bool,
+    env_overrides: dict[str, Any] | None,
+) -> tuple[EnvConfig, Actor]:
+    """The world and the actors of a run's own evaluation: its networks, with a scripted
+    team in place of its own when ``team`` names one."""
     if team != "self":
         if scripted is not None:
             raise InputError(
@@ -197,52 +237,22 @@ def evaluate_run(
     playing = acting_robots(cfg.env, scripted)
     networks = [TARGET] if team != "self" else playing
     env_cfg = evaluation_env(cfg, env_overrides, networks)
-    agents = load_agents(cfg, ckpt, networks, run, fixed)
-    actor = NetworkActor(agents, sampled)
+    actor: Actor = NetworkActor(load_agents(cfg, ckpt, networks, run, fixed), sampled)
     if team != "self":
         actor = JointActor(ScriptedTeam(team), actor)
-    env = VectorTrackingEnv(
-        env_cfg, min(num_envs, episodes), target_policy=scripted, autoreset=False
-    )
-    try:
-        log = play_episodes(env, episodes, actor, seed)
-    finally:
-        env.close()
-    return {
-        "run": str(run),
-        "checkpoint": checkpoint,
-        "update": ckpt["counters"]["update"],
-        "env_steps": ckpt["counters"]["env_steps"],
-        "team": "self (trained team)" if team == "self" else team,
-        "target": scripted or "self (trained target)",
-        "actions": "sampled" if sampled else "mean",
-        "fix_own": _shares_list(fixed.own),
-        "fix_others": _shares_list(fixed.others),
-        "env_overrides": dict(env_overrides or {}),
-        **log.summary(),
-    }
+    return env_cfg, actor
 
 
-def _crossplay(
+def _crossplay_actor(
     cfg: TrainConfig,
     ckpt: dict,
     run: str | Path,
     target_from: str | Path,
-    episodes: int,
+    fixed: FixedNeeds,
     sampled: bool,
-    num_envs: int,
-    seed: int,
-    checkpoint: str,
-    team: str,
-    target: str,
     env_overrides: dict[str, Any] | None,
-) -> dict[str, Any]:
-    """``evaluate_run`` with ``target_from``: this run's team, the other run's target."""
-    if team != "self" or target != "self":
-        raise InputError(
-            f"target_from: plays the run's trained team against {target_from}'s trained "
-            f"target; allowed only with team self and target self (got {team!r}, {target!r})"
-        )
+) -> tuple[EnvConfig, Actor]:
+    """The world and the actors of cross-play: this run's team, the other run's target."""
     other_cfg, other_ckpt = load_run(target_from)
     if TARGET not in other_ckpt["networks"]:
         raise InputError(
@@ -250,10 +260,8 @@ def _crossplay(
             f"{other_cfg.target!r}); allowed: a run whose target learned or was frozen"
         )
     env_cfg = evaluation_env(cfg, env_overrides, list(TEAM))
-    mine, theirs = (
-        observation_spaces(env_cfg, [TARGET])[TARGET],
-        observation_spaces(other_cfg.env, [TARGET])[TARGET],
-    )
+    mine = observation_spaces(env_cfg, [TARGET])[TARGET]
+    theirs = observation_spaces(other_cfg.env, [TARGET])[TARGET]
     for key, space in theirs.spaces.items():
         if key not in mine.spaces or mine[key].shape != space.shape:
             raise InputError(
@@ -261,28 +269,11 @@ def _crossplay(
                 f"which {run}'s world does not give it; allowed: runs whose target "
                 "observations have the same shapes"
             )
-    team_agents = load_agents(cfg, ckpt, list(TEAM), run)
+    team_agents = load_agents(cfg, ckpt, list(TEAM), run, fixed)
     target_agents = load_agents(other_cfg, other_ckpt, [TARGET], target_from)
-    actor = JointActor(NetworkActor(team_agents, sampled), NetworkActor(target_agents, sampled))
-    env = VectorTrackingEnv(env_cfg, min(num_envs, episodes), target_policy=None, autoreset=False)
-    try:
-        log = play_episodes(env, episodes, actor, seed)
-    finally:
-        env.close()
-    return {
-        "run": str(run),
-        "checkpoint": checkpoint,
-        "update": ckpt["counters"]["update"],
-        "env_steps": ckpt["counters"]["env_steps"],
-        "team": "self (trained team)",
-        "target": f"{target_from} (trained target, last checkpoint)",
-        "target_from": str(target_from),
-        "actions": "sampled" if sampled else "mean",
-        "fix_own": None,
-        "fix_others": None,
-        "env_overrides": dict(env_overrides or {}),
-        **log.summary(),
-    }
+    return env_cfg, JointActor(
+        NetworkActor(team_agents, sampled), NetworkActor(target_agents, sampled)
+    )
 
 
 def evaluate_scripted(

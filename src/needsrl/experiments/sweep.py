@@ -15,6 +15,7 @@ import itertools
 import json
 import os
 import re
+import signal
 import threading
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -153,8 +154,10 @@ def plan(spec: SweepSpec, source: str | Path = "spec") -> list[SweepRun]:
             )
         cells[cell] = values
     runs: list[SweepRun] = []
-    for cell, values in cells.items():
-        for seed in spec.seeds:
+    # Seed by seed, every cell of a seed before the next seed: a sweep cut short holds whole
+    # comparisons (every variant at the same seeds), not every seed of the first cells.
+    for seed in spec.seeds:
+        for cell, values in cells.items():
             overrides = {**spec.base, **values, "seed": seed, **FORCED}
             try:
                 config = apply_overrides(TrainConfig(), overrides)
@@ -344,9 +347,13 @@ def run_sweep(
 
     write_summary(summary, summary_rows(out, spec, runs, bar, errors))
     bar.start(progress, f"sweep {spec.name or out.name}")
+    # A shell starts a background job with SIGINT ignored; the sweep still wants it (to stop
+    # after the running runs' updates), so it takes Python's own handler while it runs.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         run_jobs(jobs, backend, workers, report)
     finally:
+        signal.signal(signal.SIGINT, previous)
         bar.close()
     rows = summary_rows(out, spec, runs, bar, errors)
     write_summary(summary, rows)

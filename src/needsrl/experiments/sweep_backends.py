@@ -107,6 +107,10 @@ def run_local(jobs: list[Job], workers: int, report: Report) -> None:
         try:
             for future in as_completed(futures):
                 collect(future, futures[future])
+                if not future.exception() and not future.result()["finished"]:
+                    # A worker's run stopped on SIGINT (a terminal's Ctrl-C, or a signal
+                    # sent to the workers): the sweep stops too, as with one worker.
+                    raise KeyboardInterrupt
         except KeyboardInterrupt:
             for future in futures:
                 future.cancel()  # queued runs never start

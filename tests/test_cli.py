@@ -72,3 +72,16 @@ def test_a_bug_keeps_its_traceback(monkeypatch):
     monkeypatch.setattr(cli, "cmd_evaluate", broken)
     with pytest.raises(ValueError, match="internal bug"):
         main(["evaluate", "anything"])
+
+
+def test_no_command_prints_pybullet_s_banner():
+    import subprocess
+    import sys
+
+    # A fresh interpreter: this one has loaded pybullet already.
+    argv = ["evaluate", "--team", "greedy_pursuit", "--target", "evasive", "--episodes", "1"]
+    code = f"from needsrl.cli.main import main; raise SystemExit(main({argv!r}))"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert "success" in done.stdout
+    assert "pybullet build time" not in done.stderr + done.stdout

@@ -13,7 +13,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pybullet as p
 
 from needsrl.configs import check
 from needsrl.env.core import TrackingCore
@@ -28,6 +27,7 @@ from needsrl.sensing.maps import (
     terrain_boxes,
     terrain_heights,
 )
+from needsrl.world.bullet import p
 from needsrl.world.config import ROBOTS, UAV, EnvConfig
 from needsrl.world.layout import random_layout, sample_free_point
 

@@ -18,8 +18,8 @@ from __future__ import annotations
 import weakref
 
 import numpy as np
-import pybullet as p
 
+from needsrl.world.bullet import p
 from needsrl.world.config import ROBOTS, UAV, EnvConfig
 from needsrl.world.layout import Layout
 

@@ -250,3 +250,21 @@ def test_ugv_sees_the_target_offset_in_world_axes_whatever_its_heading():
     assert ugv[6] == 1.0
     assert np.allclose(ugv[9:11], [0.0, 1.0 / env.config.ugv.obs_range], atol=1e-6)
     env.close()
+
+
+def test_infos_carry_the_same_keys_at_reset_and_at_every_step():
+    # Strict wrappers (TorchRL's PettingZooWrapper) size their specs from reset's infos.
+    env = make_env(EnvConfig(max_steps=12))
+    _, infos = env.reset(seed=4)
+    keys = {a: set(i) for a, i in infos.items()}
+    assert {"success", "tracked_fraction", "final_step"} <= keys["uav_0"]
+    tracked = 0
+    for step in range(1, 13):
+        _, _, _, trunc, infos = env.step({a: env.action_space(a).sample() for a in env.agents})
+        assert {a: set(i) for a, i in infos.items()} == keys, step
+        info = infos["uav_0"]
+        tracked += int(info["tracked"])
+        assert info["success"] == (tracked == step)
+        assert info["tracked_fraction"] == pytest.approx(tracked / step)
+        assert info["final_step"] == (step == 12) == trunc["uav_0"]
+    env.close()

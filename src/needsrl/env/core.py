@@ -184,13 +184,21 @@ class TrackingCore:
         batch = self.observe()
         self.tracked_steps += batch.infos[self.agents[0]]["tracked"]
         batch.done = self.steps >= self.config.max_steps
-        if batch.done.any():
-            success = self.tracked_steps == self.steps
-            fraction = self.tracked_steps / np.maximum(self.steps, 1)
-            for info in batch.infos.values():
-                info["success"] = success & batch.done
-                info["tracked_fraction"] = fraction
+        self._outcome(batch.infos)  # the counters moved after observe() read them
         return batch
+
+    def _outcome(self, infos: dict[str, dict[str, np.ndarray]]) -> None:
+        """The episode's outcome so far, in every step's infos (so that a wrapper can size
+        its specs from reset's): ``success`` (tracked at every step so far; at the final
+        step, the episode's success), ``tracked_fraction`` (the running share of steps
+        tracked) and ``final_step`` (this step ended the episode)."""
+        success = self.tracked_steps == self.steps
+        fraction = self.tracked_steps / np.maximum(self.steps, 1)
+        final = self.steps >= self.config.max_steps
+        for info in infos.values():
+            info["success"] = success.copy()
+            info["tracked_fraction"] = fraction.copy()
+            info["final_step"] = final.copy()
 
     # --- observation ----------------------------------------------------------------------
     def _front_sees(self, i: int, j: int) -> np.ndarray:
@@ -311,6 +319,7 @@ class TrackingCore:
                 "comm_link": comm_link,
                 "step": self.steps.copy(),
             }
+        self._outcome(infos)
         rewards = {a: n.rewards[:, ROBOTS.index(a)] for a in self.agents}
         self.last_needs = n  # every robot's, agent or not (rendering reads the target's)
         return Batch(obs, rewards, infos, np.zeros(self.num_envs, bool))

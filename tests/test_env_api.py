@@ -268,3 +268,41 @@ def test_infos_carry_the_same_keys_at_reset_and_at_every_step():
         assert info["tracked_fraction"] == pytest.approx(tracked / step)
         assert info["final_step"] == (step == 12) == trunc["uav_0"]
     env.close()
+
+
+@pytest.mark.parametrize("scenario", ["paper", "occluded"])
+def test_the_global_state_lies_in_its_space_every_step_and_is_seeded(scenario):
+    from needsrl.env.global_state import state_names
+
+    config = EnvConfig.preset(scenario)
+    runs = []
+    for _ in range(2):
+        env = make_env(config)
+        states = []
+        for episode in range(2):
+            env.reset(seed=30 + episode)
+            rng = np.random.default_rng(episode)
+            while env.agents:
+                states.append(env.state())
+                env.step({a: rng.uniform(-1, 1, 2) for a in env.agents})
+            states.append(env.state())
+        assert len(state_names(config)) == env.state_space.shape[0]
+        for s in states:
+            assert env.state_space.contains(s), s[~((s >= -1) & (s <= 1))]
+        ws = env.world_state()  # the last state's positions, as the privileged world has them
+        np.testing.assert_allclose(
+            states[-1][:2] * config.arena_size / 2, ws.positions["uav_0"], rtol=1e-6
+        )
+        env.close()
+        runs.append(np.stack(states))
+    np.testing.assert_array_equal(runs[0], runs[1])  # seeded: the same states again
+
+
+def test_the_vector_env_gives_every_world_s_state():
+    env = make_vector_env(EnvConfig(max_steps=5), num_envs=3)
+    env.reset(seed=2)
+    states = env.state()
+    assert states.shape == (3, env.state_space.shape[0])
+    assert all(env.state_space.contains(s) for s in states)
+    assert not np.array_equal(states[0], states[1])  # three different worlds
+    env.close()

@@ -16,6 +16,7 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
 from needsrl.configs import InputError
+from needsrl.env import global_state as G
 from needsrl.env import spaces as S
 from needsrl.env.core import Batch, TrackingCore, check_actions
 from needsrl.policies import Policy
@@ -47,6 +48,8 @@ class TrackingEnv(ParallelEnv):
             for a in self.possible_agents
         }
         self._act_spaces = {a: S.action_space() for a in self.possible_agents}
+        self.state_space = G.state_space(config)
+        """The global state's space (PettingZoo's optional ``state``; privileged)."""
         self._last: Batch | None = None
 
     def observation_space(self, agent: str) -> spaces.Dict:
@@ -87,6 +90,11 @@ class TrackingEnv(ParallelEnv):
 
     def close(self) -> None:
         self.core.close()
+
+    def state(self) -> np.ndarray:
+        """The global state (``needsrl.env.global_state``): every robot's pose and velocity,
+        the destination, the step and the layout. Privileged: for centralised critics."""
+        return G.global_states(self.core)[0]
 
     def world_state(self) -> WorldState:
         """The full (privileged) state, for scripted policies and rendering."""

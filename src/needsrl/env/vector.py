@@ -22,6 +22,7 @@ from gymnasium import spaces
 from needsrl.configs import InputError, from_dict, to_dict
 from needsrl.env import spaces as S
 from needsrl.env.core import TrackingCore, acting_robots, check_actions, make_sensors
+from needsrl.env.global_state import global_states, state_space
 from needsrl.policies import Policy
 from needsrl.world.config import ROBOTS, TARGET, UAV, UGV, EnvConfig
 from needsrl.world.state import WorldState
@@ -196,6 +197,8 @@ class VectorTrackingEnv:
             a: S.observation_space(config, a, sensors, mates[a]) for a in self.possible_agents
         }
         self._act_spaces = {a: S.action_space() for a in self.possible_agents}
+        self.state_space = state_space(config)
+        """One world's global state space (``state()`` returns ``[num_envs, ...]``)."""
 
     def _split(self, items: Any) -> list[Any]:
         bounds = np.cumsum([0, *self._sizes])
@@ -225,6 +228,13 @@ class VectorTrackingEnv:
         if self._core is None:
             raise NotImplementedError("world_state needs the in-process vector env (workers=0)")
         return self._core.world_state(index)
+
+    def state(self) -> np.ndarray:
+        """Every world's global state ``[num_envs, state_size]`` (privileged; see
+        ``needsrl.env.global_state``), in-process only."""
+        if self._core is None:
+            raise NotImplementedError("state needs the in-process vector env (workers=0)")
+        return global_states(self._core)
 
     def applied_actions(self) -> np.ndarray:
         """The actions ``[num_envs, 3, 2]`` of the last step as applied (clipped, with a

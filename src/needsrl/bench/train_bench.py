@@ -77,6 +77,24 @@ def latency(cfg: TrainConfig, repeats: int = 2000) -> dict[str, float]:
         out[f"{a}, NumPy encode + decide (mean action)"] = _ms(pair, repeats)
     team = TeamPolicy(policies)
     out["all three, NumPy TeamPolicy, with the exchange"] = _ms(lambda: team(one), repeats)
+    try:  # the ONNX path, when the onnx extra is installed
+        import json
+
+        from needsrl.deploy.export import MANIFEST, export_networks
+        from needsrl.deploy.onnx_team import OnnxTeam
+
+        folder = Path(tempfile.mkdtemp(prefix="needsrl-onnx-"))
+        spaces = {a: env.observation_space(a) for a in names}
+        entries = export_networks(agents, spaces, folder)
+        (folder / MANIFEST).write_text(json.dumps({"agents": entries}))
+        onnx_team = OnnxTeam(folder)
+        onnx_team.reset(1)
+        out["all three, onnxruntime OnnxTeam, with the exchange"] = _ms(
+            lambda: onnx_team.step(obs), repeats
+        )
+        shutil.rmtree(folder, ignore_errors=True)
+    except ImportError:  # said, not hidden: the row shows the extra is missing
+        out["all three, onnxruntime OnnxTeam (onnx extra missing)"] = float("nan")
     env.close()
     torch.set_num_threads(threads)
     return out

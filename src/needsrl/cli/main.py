@@ -149,6 +149,18 @@ def cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_export(args: argparse.Namespace) -> int:
+    from needsrl.deploy.export import export_run
+
+    manifest = export_run(args.run, args.out, checkpoint=args.checkpoint)
+    for a, spec in manifest["agents"].items():
+        print(f"{a}: {args.out / spec['encode']}, {args.out / spec['decide']}")
+    print(
+        f"{args.out / 'manifest.json'} (run {args.run}, {args.checkpoint}: update {manifest['update']})"
+    )
+    return 0
+
+
 def cmd_evaluate(args: argparse.Namespace) -> int:
     from needsrl.experiments.evaluate import evaluate_run, evaluate_scripted
 
@@ -250,6 +262,12 @@ def build_parser() -> argparse.ArgumentParser:
     t.set_defaults(func=cmd_train)
 
     add_experiment_commands(sub)
+
+    x = sub.add_parser("export", help="each trained robot's network as ONNX (encode, decide)")
+    x.add_argument("run", type=Path, help="a run folder")
+    x.add_argument("--out", type=Path, required=True, help="folder of the ONNX files")
+    x.add_argument("--checkpoint", choices=["last", "best"], default="last")
+    x.set_defaults(func=cmd_export)
 
     e = sub.add_parser(
         "evaluate", help="success rate of a trained team (or target) over 100-step episodes"

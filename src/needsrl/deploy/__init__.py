@@ -1,0 +1,1 @@
+"""Policies that leave the lab: ONNX export and a torch-free runner."""

@@ -11,10 +11,10 @@ $(STAMP): pyproject.toml
 	$(BIN)/pip install -q --upgrade pip
 	# The CPU build of torch first: an open range would pull a multi-GB CUDA build.
 	$(BIN)/pip install -q torch==2.13.0
-	$(BIN)/pip install -q -e ".[dev,train,ray,onnx]"
+	$(BIN)/pip install -q -e ".[dev,train,ray,onnx,torchrl]"
 	touch $(STAMP)
 
-setup: $(STAMP)  ## create .venv and install needsrl with its dev, train, ray and onnx extras
+setup: $(STAMP)  ## create .venv and install needsrl with its dev, train, ray, onnx and torchrl extras
 
 run: setup  ## the main job: a short training run, its evaluation, and its episode GIF
 	rm -rf runs/quick

@@ -5,26 +5,18 @@ from __future__ import annotations
 import json
 
 import pytest
-from test_ppo import SMALL_ENV, small
+from test_ppo import SMALL_ENV, train_small
 
 from needsrl.configs import InputError, apply_overrides
 from needsrl.experiments import crossplay
 from needsrl.experiments.evaluate import evaluate_run
-from needsrl.training.trainer import Trainer
-
-
-def _train(folder, **overrides):
-    t = Trainer(small(**overrides), folder)
-    t.run(progress=False)
-    t.close()
-    return folder
 
 
 @pytest.fixture(scope="module")
 def sweep(tmp_path_factory):
     root = tmp_path_factory.mktemp("sweep")
-    _train(root / "a-s1", seed=1)
-    _train(root / "b-s2", seed=2)
+    train_small(root / "a-s1", seed=1)
+    train_small(root / "b-s2", seed=2)
     return root
 
 
@@ -43,11 +35,11 @@ def test_cross_play_refuses_what_it_cannot_play(sweep, tmp_path):
     run = sweep / "a-s1"
     with pytest.raises(InputError, match="team self"):
         evaluate_run(run, episodes=1, target_from=run, team="greedy_pursuit")
-    scripted = _train(tmp_path / "scripted", target="evasive")
+    scripted = train_small(tmp_path / "scripted", target="evasive")
     with pytest.raises(InputError, match="no target network"):
         evaluate_run(run, episodes=1, target_from=scripted)
     oracle_env = apply_overrides(SMALL_ENV, {"target_knows_pursuers": True})
-    oracle = _train(tmp_path / "oracle", env=oracle_env)
+    oracle = train_small(tmp_path / "oracle", env=oracle_env)
     with pytest.raises(InputError, match="same shapes"):
         evaluate_run(run, episodes=1, target_from=oracle)
 

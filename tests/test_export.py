@@ -10,14 +10,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from test_ppo import small
+from test_ppo import train_small
 
 from needsrl.agents.runtime import to_torch
 from needsrl.cli.main import main
 from needsrl.deploy.onnx_team import OnnxTeam
 from needsrl.env.vector import VectorTrackingEnv
 from needsrl.experiments.evaluate import load_agents, load_run
-from needsrl.training.trainer import Trainer
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -25,9 +24,7 @@ ROOT = Path(__file__).resolve().parents[1]
 @pytest.fixture(scope="module")
 def exported(tmp_path_factory):
     root = tmp_path_factory.mktemp("export")
-    t = Trainer(small(), root / "run")
-    t.run(progress=False)
-    t.close()
+    train_small(root / "run")
     assert main(["export", str(root / "run"), "--out", str(root / "onnx")]) == 0
     return root / "run", root / "onnx"
 

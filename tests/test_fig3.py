@@ -6,7 +6,7 @@ import json
 
 import pytest
 import torch
-from test_ppo import small
+from test_ppo import train_small
 
 from needsrl.agents.config import AgentConfig
 from needsrl.agents.networks import FixedNeeds
@@ -17,7 +17,6 @@ from needsrl.experiments.episodes import NetworkActor
 from needsrl.experiments.evaluate import EVAL_SEED, evaluate_run, load_agents, load_run
 from needsrl.experiments.fig3 import QUICK_GRID, Fig3Grid, all_needs_runs, run_fig3
 from needsrl.experiments.trajectories import mean_path_distance, play_paths
-from needsrl.training.trainer import Trainer
 
 GRID = Fig3Grid(firsts=(0.2,))
 """Three rows (E, R, G held at 0.1), one column: 3 cells per panel."""
@@ -33,19 +32,12 @@ def one_thread():
     torch.set_num_threads(threads)
 
 
-def _train(folder, **overrides):
-    t = Trainer(small(**overrides), folder)
-    t.run(progress=False)
-    t.close()
-    return folder
-
-
 @pytest.fixture(scope="module")
 def sweep(tmp_path_factory):
     root = tmp_path_factory.mktemp("sweep")
-    _train(root / "needs_mode=all-s1", seed=1)
-    _train(root / "needs_mode=all-s2", seed=2)
-    _train(root / "needs_mode=own-s1", seed=1, team_agent=AgentConfig(needs_mode="own"))
+    train_small(root / "needs_mode=all-s1", seed=1)
+    train_small(root / "needs_mode=all-s2", seed=2)
+    train_small(root / "needs_mode=own-s1", seed=1, team_agent=AgentConfig(needs_mode="own"))
     return root
 
 

@@ -29,6 +29,14 @@ def small(**overrides) -> TrainConfig:
     return TrainConfig(**base, total_env_steps=base["num_envs"] * base["rollout_steps"] * 2)
 
 
+def train_small(folder, **overrides):
+    """Train a ``small`` run into ``folder`` (two updates); returns the folder."""
+    t = Trainer(small(**overrides), folder)
+    t.run(progress=False)
+    t.close()
+    return folder
+
+
 @pytest.mark.parametrize("sparring", [0.0, 0.25])
 def test_first_minibatch_ratio_is_one(tmp_path, sparring):
     # With a sparring world the target's rollout holds its own three worlds only.

@@ -122,6 +122,8 @@ def test_latency_bench_times_every_network_on_both_paths():
     from needsrl.training.config import TrainConfig
 
     out = latency(TrainConfig(), repeats=5)
-    # per robot: torch act, NumPy encode + decide; the team step with the exchange, both paths
-    assert len(out) == 8
+    # per robot: torch act, NumPy encode + decide; the team step with the exchange on the
+    # torch, NumPy and ONNX paths (the onnx extra is installed wherever the tests run)
+    assert len(out) == 9
+    assert "all three, onnxruntime OnnxTeam, with the exchange" in out
     assert all(ms > 0 for ms in out.values())

@@ -13,13 +13,16 @@ import sys
 
 import numpy as np
 
+from needsrl.configs import from_dict
 from needsrl.deploy.onnx_team import OnnxTeam
 from needsrl.env.tracking import TrackingEnv
+from needsrl.world.config import EnvConfig
 
 
 def main(folder: str, episodes: int = 1) -> float:
     team = OnnxTeam(folder)
-    env = TrackingEnv()  # a learned target is one of the exported robots
+    # The world the run trained in (a learned target is one of the exported robots).
+    env = TrackingEnv(from_dict(EnvConfig, team.manifest["env"]))
     total = 0.0
     for episode in range(episodes):
         obs, _ = env.reset(seed=1_000_000 + episode)

@@ -60,6 +60,7 @@ def test_the_manifest_names_every_input_and_bad_folders_are_refused(exported, tm
     manifest = json.loads((folder / "manifest.json").read_text())
     assert manifest["agents"]["uav_0"]["observation"]["map"]["dtype"] == "uint8"
     assert manifest["agents"]["target_0"]["has_comm"] is False
+    assert manifest["env"]["max_steps"] == 20  # the run's world (small()), for the example
     with pytest.raises(FileNotFoundError, match="manifest"):
         OnnxTeam(tmp_path)
     with pytest.raises(ValueError, match="agents"):

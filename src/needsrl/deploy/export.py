@@ -28,7 +28,7 @@ from torch import nn
 
 import needsrl
 from needsrl.agents.runtime import NeedsAgents, link_of
-from needsrl.configs import InputError, write_text_atomic
+from needsrl.configs import InputError, to_dict, write_text_atomic
 from needsrl.env.spaces import observation_spaces
 from needsrl.experiments.evaluate import load_agents, load_run
 from needsrl.world.config import ROBOTS
@@ -149,6 +149,7 @@ def export_run(run: str | Path, out: str | Path, checkpoint: str = "last") -> di
         "checkpoint": checkpoint,
         "update": ckpt["counters"]["update"],
         "opset": OPSET,
+        "env": to_dict(cfg.env),  # the world the networks were trained in (EnvConfig)
         "agents": export_networks(team, observation_spaces(cfg.env, agents), out),
     }
     write_text_atomic(out / MANIFEST, json.dumps(manifest, indent=1))

@@ -50,10 +50,8 @@ class OnnxTeam:
         self.keys = {a: sorted(spec[a]["observation"]) for a in self.agents}
         # The exporter drops inputs a graph never reads (the target's decide reads no
         # teammate), so each call feeds what its session declares.
-        self.inputs = {
-            s: {i.name for i in sess.get_inputs()}
-            for s, sess in (*self.encode.items(), *((f"{a}/d", d) for a, d in self.decide.items()))
-        }
+        self.encode_inputs = {a: {i.name for i in e.get_inputs()} for a, e in self.encode.items()}
+        self.decide_inputs = {a: {i.name for i in d.get_inputs()} for a, d in self.decide.items()}
         self.states: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         self.start = np.ones(1, np.float32)
 
@@ -77,7 +75,7 @@ class OnnxTeam:
             feeds = {k: np.ascontiguousarray(obs[a][k]) for k in self.keys[a]}
             h, c = self.states[a]
             feeds.update(h=h, c=c, start=self.start)
-            feeds = {k: v for k, v in feeds.items() if k in self.inputs[a]}
+            feeds = {k: v for k, v in feeds.items() if k in self.encode_inputs[a]}
             features, h2, c2, prediction = self.encode[a].run(None, feeds)
             encoded[a] = (features, prediction)
             self.states[a] = (h2, c2)
@@ -97,7 +95,7 @@ class OnnxTeam:
                 "mate_prediction": mate_prediction.astype(np.float32),
                 "link": link.astype(np.float32),
             }
-            names = self.inputs[f"{a}/d"]
+            names = self.decide_inputs[a]
             action, value, aligned = self.decide[a].run(
                 None, {k: v for k, v in feeds.items() if k in names}
             )

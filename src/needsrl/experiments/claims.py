@@ -70,7 +70,8 @@ def interval(samples: Sequence[Sequence[float]], statistic: Callable[..., Any]) 
     return value, float(res.confidence_interval.low), float(res.confidence_interval.high)
 
 
-def _mean(x: np.ndarray, axis: int = -1) -> np.ndarray:
+def sample_mean(x: np.ndarray, axis: int = -1) -> np.ndarray:
+    """The mean along ``axis``, in the form ``scipy.stats.bootstrap`` vectorises."""
     return x.mean(axis)
 
 
@@ -152,7 +153,7 @@ def fig4_claims(
             verdict(w.low, w.high),
         )
     )
-    v, lo, hi = interval((final["none"],), _mean)
+    v, lo, hi = interval((final["none"],), sample_mean)
     out.append(
         Claim(
             "None-Needs fails to converge",

@@ -30,7 +30,13 @@ from typing import Any
 import numpy as np
 
 from needsrl.configs import InputError, write_text_atomic
-from needsrl.experiments.claims import claims_json, claims_markdown, fig4_claims, interval
+from needsrl.experiments.claims import (
+    claims_json,
+    claims_markdown,
+    fig4_claims,
+    interval,
+    sample_mean,
+)
 from needsrl.experiments.evaluate import evaluate_run
 from needsrl.experiments.sweep import SweepSpec, plan, run_sweep
 
@@ -74,18 +80,22 @@ def fig4_spec(env_steps: int, seeds: int, scenario: str = "paper", quick: bool =
     )
 
 
-def read_curve(run: Path, metric: str) -> tuple[np.ndarray, np.ndarray]:
-    """``(env-steps, values)`` of one metric from a run's metrics.jsonl (logged points)."""
-    steps, values = [], []
+def read_curves(run: Path, metrics: list[str]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """``(env-steps, values)`` of each metric from one pass over a run's metrics.jsonl."""
+    points: dict[str, tuple[list, list]] = {m: ([], []) for m in metrics}
     with open(run / "metrics.jsonl") as fh:
         for line in fh:
             rec = json.loads(line)
-            if metric in rec and np.isfinite(rec[metric]):
-                steps.append(rec["global_step"])
-                values.append(rec[metric])
-    if not steps:
-        raise InputError(f"{run}/metrics.jsonl: no {metric!r} logged")
-    return np.asarray(steps, dtype=np.float64), np.asarray(values, dtype=np.float64)
+            for m in metrics:
+                if m in rec and np.isfinite(rec[m]):
+                    points[m][0].append(rec["global_step"])
+                    points[m][1].append(rec[m])
+    for m, (steps, _) in points.items():
+        if not steps:
+            raise InputError(f"{run}/metrics.jsonl: no {m!r} logged")
+    return {
+        m: (np.asarray(s, np.float64), np.asarray(v, np.float64)) for m, (s, v) in points.items()
+    }
 
 
 def evaluations(run: Path, episodes: int) -> dict[str, dict[str, Any]]:
@@ -110,13 +120,9 @@ def _band(curves: list[tuple[np.ndarray, np.ndarray]], points: int = 40) -> tupl
     end = min(s[-1] for s, _ in curves)
     grid = np.linspace(max(s[0] for s, _ in curves), end, points)
     ys = np.stack([np.interp(grid, s, _smooth(v)) for s, v in curves])
-    bands = np.array([interval((ys[:, j],), _mean) for j in range(points)])  # [points, 3]
+    bands = np.array([interval((ys[:, j],), sample_mean) for j in range(points)])  # [points, 3]
     mean, low, high = bands.T
     return grid, mean, low, high
-
-
-def _mean(x: np.ndarray, axis: int = -1) -> np.ndarray:
-    return x.mean(axis)
 
 
 def _smooth(values: np.ndarray, window: int = 10) -> np.ndarray:
@@ -169,7 +175,7 @@ def plot_success(success: dict[str, dict[str, list[float]]], path: Path) -> None
     for ax, opponent in zip(axes, OPPONENTS, strict=True):
         for i, variant in enumerate(VARIANTS):
             values = success[opponent][variant]
-            m, lo, hi = interval((values,), _mean)
+            m, lo, hi = interval((values,), sample_mean)
             ax.scatter(np.full(len(values), i) + np.linspace(-0.1, 0.1, len(values)), values, s=14)
             ax.errorbar(i + 0.25, m, yerr=[[m - lo], [hi - m]], fmt="o", color="black", capsize=3)
         ax.set_xticks(range(len(VARIANTS)), [v.capitalize() for v in VARIANTS])
@@ -224,8 +230,9 @@ def run_fig4(
     runs = {v: [] for v in VARIANTS}
     for r in plan(spec):
         runs[r.values[GRID_FIELD]].append(out / "runs" / r.name)
+    read = {run: read_curves(run, list(CURVES.values())) for rs in runs.values() for run in rs}
     curves = {
-        metric: {v: [read_curve(run, metric) for run in rs] for v, rs in runs.items()}
+        metric: {v: [read[run][metric] for run in rs] for v, rs in runs.items()}
         for metric in CURVES.values()
     }
     evals = {v: [evaluations(run, episodes) for run in rs] for v, rs in runs.items()}

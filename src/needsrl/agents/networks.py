@@ -303,11 +303,32 @@ class RobotNetwork(nn.Module):
         ``mate_prediction [B, 3]`` is the teammate's prediction of this step (zeros when
         unlinked or for the target); ``link [B, 1]`` the comm flag.
         """
+        x, aligned = self.decision_input(
+            features, prediction, own_shares, mate_prediction, link, fixed
+        )
+        return self.policy(x), self.value(x), aligned
+
+    def decision_input(
+        self,
+        features: torch.Tensor,
+        prediction: torch.Tensor,
+        own_shares: torch.Tensor,
+        mate_prediction: torch.Tensor,
+        link: torch.Tensor,
+        fixed: FixedNeeds | None = None,
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """What actor and critic read, ``[B, D + 6]``, and the aligned prediction ``[B, 3]``."""
         aligned = self.align(prediction, mate_prediction, link)
-        x = torch.cat([features, self.needs_inputs(own_shares, aligned, fixed)], dim=-1)
+        return torch.cat([features, self.needs_inputs(own_shares, aligned, fixed)], dim=-1), aligned
+
+    def policy(self, x: torch.Tensor) -> Normal:
+        """The Gaussian policy over the 2-D action for decision inputs ``x``."""
         mean = torch.tanh(self.actor(x))
-        dist = Normal(mean, self.log_std.exp().expand_as(mean), validate_args=False)
-        return dist, self.critic(x).squeeze(-1), aligned
+        return Normal(mean, self.log_std.exp().expand_as(mean), validate_args=False)
+
+    def value(self, x: torch.Tensor) -> torch.Tensor:
+        """The critic's value ``[B]`` for decision inputs ``x``."""
+        return self.critic(x).squeeze(-1)
 
     def parameter_groups(self, actor_lr: float, critic_lr: float) -> list[dict]:
         """Adam groups: the critic head at ``critic_lr``, everything else at ``actor_lr``.

@@ -1,0 +1,1 @@
+"""Adapters to other RL libraries (optional extras): RLlib, BenchMARL."""

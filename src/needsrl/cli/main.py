@@ -85,6 +85,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
                 contact_free=args.contact_free,
             )
         )
+    elif args.what == "libraries":
+        from needsrl.bench.libraries_bench import run_libraries_bench
+
+        print(run_libraries_bench(env_steps=args.env_steps or 12_800))
     elif args.what == "learn":
         from needsrl.bench.train_bench import run_learn_bench
 
@@ -319,7 +323,8 @@ def build_parser() -> argparse.ArgumentParser:
         "bench", help="env speed, map/Bullet agreement, training speed, learning (BENCHMARKS.md)"
     )
     b.add_argument(
-        "what", choices=["env", "maps", "train", "learn", "contest", "evasion-bound", "sweep"]
+        "what",
+        choices=["env", "maps", "train", "learn", "contest", "evasion-bound", "sweep", "libraries"],
     )
     b.add_argument("--runs", type=Path, nargs="+", help="run folders to score (contest)")
     b.add_argument("--scenario", default="paper", help="paper or occluded (learn, evasion-bound)")
@@ -340,7 +345,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     b.add_argument("--minutes", type=float, default=30.0, help="training budget (learn)")
     b.add_argument(
-        "--env-steps", type=_positive, default=None, help="env-step budget instead (learn)"
+        "--env-steps",
+        type=_positive,
+        default=None,
+        help="env-step budget instead (learn); per trainer (libraries: 12800)",
     )
     b.add_argument("--out", type=Path, default=Path("runs/bench-learn"), help="run folder (learn)")
     b.add_argument("--seconds", type=float, default=8.0, help="seconds per measurement")

@@ -85,6 +85,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
                 contact_free=args.contact_free,
             )
         )
+    elif args.what == "target-terms":
+        from needsrl.bench.target_terms import run_target_terms
+
+        print(run_target_terms(args.runs or [], episodes=args.episodes or 25, team=args.team))
     elif args.what == "libraries":
         from needsrl.bench.libraries_bench import run_libraries_bench
 
@@ -324,14 +328,30 @@ def build_parser() -> argparse.ArgumentParser:
     )
     b.add_argument(
         "what",
-        choices=["env", "maps", "train", "learn", "contest", "evasion-bound", "sweep", "libraries"],
+        choices=[
+            "env",
+            "maps",
+            "train",
+            "learn",
+            "contest",
+            "evasion-bound",
+            "sweep",
+            "libraries",
+            "target-terms",
+        ],  # fmt: skip
     )
-    b.add_argument("--runs", type=Path, nargs="+", help="run folders to score (contest)")
+    b.add_argument(
+        "--runs", type=Path, nargs="+", help="run folders to score (contest, target-terms)"
+    )
     b.add_argument("--scenario", default="paper", help="paper or occluded (learn, evasion-bound)")
     b.add_argument(
-        "--episodes", type=_positive, help="episodes per cell (contest: 100, evasion-bound: 20)"
+        "--episodes",
+        type=_positive,
+        help="episodes per cell (contest: 100, evasion-bound: 20, target-terms: 25)",
     )
-    b.add_argument("--team", default="greedy_pursuit", help="scripted team (evasion-bound)")
+    b.add_argument(
+        "--team", default="greedy_pursuit", help="scripted team (evasion-bound, target-terms)"
+    )
     b.add_argument(
         "--iterations", type=_positive, default=25, help="search iterations (evasion-bound)"
     )

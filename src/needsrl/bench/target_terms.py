@@ -1,0 +1,91 @@
+"""``needsrl bench target-terms``: where a target's Eq. 7 return goes against a scripted team.
+
+Eq. 7 is ``r_T = -(r_A + r_G) + mu_3 N_E_T + gamma_3 N_R_T + epsilon_3 N_G_T``; this splits
+each episode's return of the target into those four sums, for the scripted targets and for
+each run's learned target, all against the same scripted team (``greedy_pursuit`` by
+default) on the evaluation episodes. A target that evades well keeps the first term near 0;
+one that keeps clear of hazards and reaches its destination keeps the last two near 0 and
+above. The split shows which part of its objective a learned target fails at.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from needsrl.bench.env_bench import machine
+from needsrl.env.vector import VectorTrackingEnv
+from needsrl.experiments.episodes import JointActor, NetworkActor, ScriptedTeam, play_episodes
+from needsrl.experiments.evaluate import EVAL_SEED, load_agents, load_run
+from needsrl.experiments.stats import mean_interval
+from needsrl.world.config import TARGET, TEAM, EnvConfig
+
+TERMS = ("-team return", "mu N_E (existence)", "gamma N_R (relatedness)", "epsilon N_G (growth)")
+"""Eq. 7's four terms, in order."""
+SCRIPTED_TARGETS = ("evasive", "to_destination", "random_walk")
+
+
+def episode_terms(env: VectorTrackingEnv, actor, episodes: int) -> np.ndarray:
+    """``[episodes, 4]``: each episode's sum of every term of the target's Eq. 7 return."""
+    weights = np.asarray(env.config.target.need_weights, dtype=np.float64)
+    per_batch: list[np.ndarray] = []
+    totals = np.zeros((env.num_envs, 4))
+
+    def on_step(e: VectorTrackingEnv, rewards: dict, infos: dict) -> None:
+        for b in range(e.num_envs):
+            robots = e.robot_needs(b)
+            team = sum(float(robots[a]["reward"]) for a in TEAM)
+            totals[b] += np.concatenate([[-team], robots[TARGET]["needs"] * weights])
+        steps[0] += 1
+        if steps[0] == e.config.max_steps:  # a batch ends: keep its episodes, start afresh
+            per_batch.append(totals.copy())
+            totals[:] = 0.0
+            steps[0] = 0
+
+    steps = [0]
+    play_episodes(env, episodes, actor, EVAL_SEED, on_step=on_step)
+    return np.concatenate(per_batch)[:episodes]
+
+
+def _row(name: str, terms: np.ndarray) -> str:
+    cells = [mean_interval(terms[:, k], digits=1) for k in range(4)]
+    return f"| {name} | {mean_interval(terms.sum(1), digits=1)} | " + " | ".join(cells) + " |"
+
+
+def run_target_terms(
+    runs: list[Path], episodes: int = 25, team: str = "greedy_pursuit", num_envs: int = 25
+) -> str:
+    """The markdown report: per target, the mean of each term over episodes, with a 95%
+    bootstrap interval over episodes. The scripted targets play the default world; each
+    run's target plays its run's."""
+    lines = [
+        f"Machine: {machine()}",
+        "",
+        f"Against the scripted `{team}` team, {episodes} evaluation episodes (seeds from "
+        f"{EVAL_SEED:,}), mean actions; per episode, the sum of each term of the target's "
+        "Eq. 7 return; mean [95% bootstrap interval over episodes].",
+        "",
+        "| target | Eq. 7 return | " + " | ".join(TERMS) + " |",
+        "|---|---:|" + "---:|" * len(TERMS),
+    ]
+    worlds = min(num_envs, episodes)
+    for name in SCRIPTED_TARGETS:
+        env = VectorTrackingEnv(EnvConfig(), worlds, target_policy=name, autoreset=False)
+        try:
+            lines.append(
+                _row(f"`{name}` (scripted)", episode_terms(env, ScriptedTeam(team), episodes))
+            )
+        finally:
+            env.close()
+    for run in runs:
+        cfg, ckpt = load_run(run)
+        actor = JointActor(ScriptedTeam(team), NetworkActor(load_agents(cfg, ckpt, [TARGET], run)))
+        env = VectorTrackingEnv(cfg.env, worlds, autoreset=False)
+        try:
+            terms = episode_terms(env, actor, episodes)
+        finally:
+            env.close()
+        steps = ckpt["counters"]["env_steps"]
+        lines.append(_row(f"{Path(run).name} ({steps:,} env-steps)", terms))
+    return "\n".join(lines)

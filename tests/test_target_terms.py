@@ -1,0 +1,40 @@
+"""The split of the target's Eq. 7 return into its four terms (``bench target-terms``)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from needsrl import EnvConfig
+from needsrl.bench.target_terms import episode_terms
+from needsrl.env.vector import VectorTrackingEnv
+from needsrl.experiments.episodes import ScriptedTeam, play_episodes
+from needsrl.experiments.evaluate import EVAL_SEED
+from needsrl.world.config import TARGET, TEAM
+
+
+def test_the_terms_add_up_to_the_targets_return_and_the_team_term_to_the_teams():
+    config = EnvConfig(max_steps=12, n_obstacles=9)
+    env = VectorTrackingEnv(config, 2, target_policy="evasive", autoreset=False)
+    terms = episode_terms(env, ScriptedTeam("greedy_pursuit"), 3)  # two batches, the last cut
+    assert terms.shape == (3, 4)
+    target, team = np.zeros(env.num_envs), np.zeros(env.num_envs)
+    per_episode: list[tuple[float, float]] = []
+
+    def on_step(e, rewards, infos):
+        for b in range(e.num_envs):
+            robots = e.robot_needs(b)
+            target[b] += robots[TARGET]["reward"]
+            team[b] += sum(robots[a]["reward"] for a in TEAM)
+        if on_step.steps == config.max_steps - 1:
+            per_episode.extend(zip(target.tolist(), team.tolist(), strict=True))
+            target[:], team[:] = 0.0, 0.0
+        on_step.steps = (on_step.steps + 1) % config.max_steps
+
+    on_step.steps = 0
+    log = play_episodes(env, 3, ScriptedTeam("greedy_pursuit"), EVAL_SEED, on_step=on_step)
+    env.close()
+    expected = np.array(per_episode[:3])
+    np.testing.assert_allclose(terms.sum(1), expected[:, 0], atol=1e-9)  # Eq. 7, term by term
+    np.testing.assert_allclose(-terms[:, 0], expected[:, 1], atol=1e-9)
+    np.testing.assert_allclose(-terms[:, 0], np.sum([log.returns[a] for a in TEAM], 0))
+    assert np.any(terms[:, 1:] != 0)

@@ -16,7 +16,7 @@ def test_the_terms_add_up_to_the_targets_return_and_the_team_term_to_the_teams()
     config = EnvConfig(max_steps=12, n_obstacles=9)
     env = VectorTrackingEnv(config, 2, target_policy="evasive", autoreset=False)
     terms = episode_terms(env, ScriptedTeam("greedy_pursuit"), 3)  # two batches, the last cut
-    assert terms.shape == (3, 4)
+    assert terms.shape == (3, 6)
     target, team = np.zeros(env.num_envs), np.zeros(env.num_envs)
     per_episode: list[tuple[float, float]] = []
 
@@ -34,7 +34,9 @@ def test_the_terms_add_up_to_the_targets_return_and_the_team_term_to_the_teams()
     log = play_episodes(env, 3, ScriptedTeam("greedy_pursuit"), EVAL_SEED, on_step=on_step)
     env.close()
     expected = np.array(per_episode[:3])
-    np.testing.assert_allclose(terms.sum(1), expected[:, 0], atol=1e-9)  # Eq. 7, term by term
+    np.testing.assert_allclose(terms[:, :4].sum(1), expected[:, 0], atol=1e-9)  # Eq. 7
     np.testing.assert_allclose(-terms[:, 0], expected[:, 1], atol=1e-9)
     np.testing.assert_allclose(-terms[:, 0], np.sum([log.returns[a] for a in TEAM], 0))
-    assert np.any(terms[:, 1:] != 0)
+    assert np.any(terms[:, 1:4] != 0)
+    assert np.all((terms[:, 4:] >= 0) & (terms[:, 4:] <= 1))  # fractions of the steps
+    assert np.all(terms[:, 5] <= terms[:, 4])  # beside the UGV is near a hazard

@@ -19,26 +19,37 @@ from needsrl.env.vector import VectorTrackingEnv
 from needsrl.experiments.episodes import JointActor, NetworkActor, ScriptedTeam, play_episodes
 from needsrl.experiments.evaluate import EVAL_SEED, load_agents, load_run
 from needsrl.experiments.stats import mean_interval
-from needsrl.world.config import TARGET, TEAM, EnvConfig
+from needsrl.world.config import TARGET, TEAM, UGV, EnvConfig
 
 TERMS = ("-team return", "mu N_E (existence)", "gamma N_R (relatedness)", "epsilon N_G (growth)")
 """Eq. 7's four terms, in order."""
+SHARES = ("steps near a hazard", "steps beside the UGV")
+"""Per episode, the fraction of steps with a hazard within the collision distance of the
+target (N_E < 0: walls, obstacles or robots) and with the UGV among them (the contact that
+Eq. 1 charges both robots for)."""
 SCRIPTED_TARGETS = ("evasive", "to_destination", "random_walk")
 
 
 def episode_terms(env: VectorTrackingEnv, actor, episodes: int) -> np.ndarray:
-    """``[episodes, 4]``: each episode's sum of every term of the target's Eq. 7 return."""
-    weights = np.asarray(env.config.target.need_weights, dtype=np.float64)
+    """``[episodes, 6]``: each episode's sum of every term of the target's Eq. 7 return
+    (:data:`TERMS`), then the step fractions of :data:`SHARES`."""
+    config = env.config
+    weights = np.asarray(config.target.need_weights, dtype=np.float64)
+    contact = config.ugv.radius + config.target.radius + config.collision_distance
     per_batch: list[np.ndarray] = []
-    totals = np.zeros((env.num_envs, 4))
+    totals = np.zeros((env.num_envs, 6))
 
     def on_step(e: VectorTrackingEnv, rewards: dict, infos: dict) -> None:
         for b in range(e.num_envs):
             robots = e.robot_needs(b)
             team = sum(float(robots[a]["reward"]) for a in TEAM)
-            totals[b] += np.concatenate([[-team], robots[TARGET]["needs"] * weights])
+            needs = robots[TARGET]["needs"]
+            pos = e.world_state(b).positions
+            beside = float(np.hypot(*(pos[UGV] - pos[TARGET])) < contact)
+            totals[b] += np.concatenate([[-team], needs * weights, [needs[0] < 0, beside]])
         steps[0] += 1
-        if steps[0] == e.config.max_steps:  # a batch ends: keep its episodes, start afresh
+        if steps[0] == config.max_steps:  # a batch ends: keep its episodes, start afresh
+            totals[:, 4:] /= config.max_steps
             per_batch.append(totals.copy())
             totals[:] = 0.0
             steps[0] = 0
@@ -50,7 +61,9 @@ def episode_terms(env: VectorTrackingEnv, actor, episodes: int) -> np.ndarray:
 
 def _row(name: str, terms: np.ndarray) -> str:
     cells = [mean_interval(terms[:, k], digits=1) for k in range(4)]
-    return f"| {name} | {mean_interval(terms.sum(1), digits=1)} | " + " | ".join(cells) + " |"
+    cells += [mean_interval(terms[:, k], digits=2) for k in (4, 5)]
+    total = mean_interval(terms[:, :4].sum(1), digits=1)
+    return f"| {name} | {total} | " + " | ".join(cells) + " |"
 
 
 def run_target_terms(
@@ -66,8 +79,8 @@ def run_target_terms(
         f"{EVAL_SEED:,}), mean actions; per episode, the sum of each term of the target's "
         "Eq. 7 return; mean [95% bootstrap interval over episodes].",
         "",
-        "| target | Eq. 7 return | " + " | ".join(TERMS) + " |",
-        "|---|---:|" + "---:|" * len(TERMS),
+        "| target | Eq. 7 return | " + " | ".join(TERMS + SHARES) + " |",
+        "|---|---:|" + "---:|" * len(TERMS + SHARES),
     ]
     worlds = min(num_envs, episodes)
     for name in SCRIPTED_TARGETS:

@@ -1,4 +1,5 @@
-"""``needsrl sweep``, ``needsrl reproduce fig3|fig4`` and ``needsrl crossplay``: many runs."""
+"""``needsrl sweep``, ``needsrl reproduce fig3|fig4|baselines`` and ``needsrl crossplay``:
+many runs."""
 
 from __future__ import annotations
 
@@ -22,13 +23,15 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
+    if args.figure == "baselines":
+        return cmd_baselines(args)
     if args.figure == "fig4":
         from needsrl.experiments.fig4 import QUICK_ENV_STEPS, run_fig4
 
         steps = args.env_steps or (QUICK_ENV_STEPS if args.quick else None)
         result = run_fig4(
             args.out,
-            seeds=args.seeds,
+            seeds=5 if args.seeds is None else args.seeds,
             episodes=args.episodes or 100,
             scenario=args.scenario,
             workers=args.workers,
@@ -59,6 +62,47 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_baselines(args: argparse.Namespace) -> int:
+    from needsrl.experiments.baselines import (
+        DEFAULT_ENV_STEPS,
+        DEFAULT_SEEDS,
+        QUICK_ENV_STEPS,
+        QUICK_EPISODES,
+        run_baselines,
+    )
+
+    given = {
+        "--scenario": args.scenario != "paper",
+        "--backend": args.backend != "local",
+        "--sweep": args.sweep is not None,
+        "--runs": args.runs is not None,
+    }
+    if any(given.values()):
+        others = ", ".join(k for k, v in given.items() if v)
+        raise InputError(
+            f"reproduce baselines: got {others}, options of fig3 / fig4; allowed: --out, "
+            "--env-steps, --seeds, --workers, --episodes, --quick, --quiet"
+        )
+    seeds = len(DEFAULT_SEEDS) if args.seeds is None else args.seeds
+    if seeds < 2:
+        raise InputError(f"--seeds: got {seeds}; allowed: an integer >= 2 (intervals need 2)")
+    default_steps, default_episodes = (
+        (QUICK_ENV_STEPS, QUICK_EPISODES) if args.quick else (DEFAULT_ENV_STEPS, 100)
+    )
+    run_baselines(
+        args.out,
+        env_steps=args.env_steps or default_steps,
+        seeds=tuple(range(seeds)),
+        workers=args.workers or 2,
+        episodes=args.episodes or default_episodes,
+        quick=args.quick,
+        progress=not args.quiet,
+    )
+    print((args.out / "baselines.md").read_text())
+    print(f"{args.out}: baselines.md, baselines.json, curves.png")
+    return 0
+
+
 def cmd_crossplay(args: argparse.Namespace) -> int:
     from needsrl.experiments.crossplay import run_crossplay
 
@@ -86,18 +130,33 @@ def add_experiment_commands(sub: Any) -> None:
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.set_defaults(func=cmd_sweep)
 
-    r = sub.add_parser("reproduce", help="the paper's Fig. 3 or Fig. 4 over seeds, with its claims")
-    r.add_argument("figure", choices=["fig3", "fig4"])
-    r.add_argument(
-        "--out", type=Path, required=True, help="folder of the figures (and fig4's runs)"
+    r = sub.add_parser(
+        "reproduce",
+        help="the paper's Fig. 3 or Fig. 4 over seeds, with its claims; or baselines: "
+        "needsrl against BenchMARL's IPPO and MAPPO",
     )
-    r.add_argument("--seeds", type=int, default=5, help="seeds per variant (fig4)")
-    r.add_argument("--env-steps", type=positive, help="env-steps per run (fig4; default 2M)")
+    r.add_argument("figure", choices=["fig3", "fig4", "baselines"])
     r.add_argument(
-        "--episodes", type=positive, help="evaluation episodes (fig4: 100; fig3: 20 per cell)"
+        "--out",
+        type=Path,
+        required=True,
+        help="folder of the figures (and fig4's or baselines' runs)",
+    )
+    r.add_argument(
+        "--seeds", type=int, help="seeds per variant (fig4: 5) or per method (baselines: 3)"
+    )
+    r.add_argument(
+        "--env-steps", type=positive, help="env-steps per run (fig4: 2M; baselines: 300k)"
+    )
+    r.add_argument(
+        "--episodes",
+        type=positive,
+        help="evaluation episodes (fig4, baselines: 100 per opponent; fig3: 20 per cell)",
     )
     r.add_argument("--scenario", default="paper", help="paper or occluded (fig4)")
-    r.add_argument("--workers", type=positive, help="runs side by side (fig4)")
+    r.add_argument(
+        "--workers", type=positive, help="runs side by side (fig4: the cores; baselines: 2)"
+    )
     r.add_argument("--backend", choices=["local", "ray"], default="local", help="fig4's sweep")
     r.add_argument("--sweep", type=Path, help="fig3: a fig4 folder whose All-Needs runs to use")
     r.add_argument("--runs", type=Path, nargs="+", help="fig3: All-Needs run folders")

@@ -115,7 +115,7 @@ def evaluations(run: Path, episodes: int) -> dict[str, dict[str, Any]]:
     return results
 
 
-def _band(curves: list[tuple[np.ndarray, np.ndarray]], points: int = 40) -> tuple:
+def seed_band(curves: list[tuple[np.ndarray, np.ndarray]], points: int = 40) -> tuple:
     """Mean and 95% bootstrap band over seeds on a common env-step grid (interpolated)."""
     end = min(s[-1] for s, _ in curves)
     grid = np.linspace(max(s[0] for s, _ in curves), end, points)
@@ -141,7 +141,7 @@ def plot_curves(curves: dict[str, dict[str, list]], path: Path) -> None:
     axes = fig.subplots(1, len(CURVES), squeeze=False)[0]
     for ax, (title, metric) in zip(axes, CURVES.items(), strict=True):
         for variant in VARIANTS:
-            grid, mean, low, high = _band(curves[metric][variant])
+            grid, mean, low, high = seed_band(curves[metric][variant])
             (line,) = ax.plot(grid, mean, label=f"{variant.capitalize()}-Needs")
             ax.fill_between(grid, low, high, color=line.get_color(), alpha=0.2, linewidth=0)
         ax.set_title(f"team return per episode, {title}", fontsize=10)
@@ -263,7 +263,7 @@ def run_fig4(
 def flattening(curves: list[tuple[np.ndarray, np.ndarray]]) -> dict[str, float]:
     """How flat a variant's mean curve ends: its rise over the last quarter of the budget
     as a fraction of its whole rise (near 0: flattened)."""
-    grid, mean, _, _ = _band(curves, points=41)
+    grid, mean, _, _ = seed_band(curves, points=41)
     rise = mean[-1] - mean[0]
     last_quarter = mean[-1] - mean[30]
     return {

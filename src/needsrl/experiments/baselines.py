@@ -1,0 +1,403 @@
+"""``needsrl reproduce baselines``: needsrl's needs-guided independent PPO against
+BenchMARL's MAPPO and IPPO on the same world and the same env-step budget (issue 11).
+
+Design (the comparison's rules; ``baselines.md`` repeats them):
+
+- **One setting for every method: the paper's.** Every robot learns (the target too) and
+  no scripted opponent trains anyone. needsrl: the default ``TrainConfig`` with
+  ``sparring_fraction=0`` (its default 0.25 would train needsrl's team against the scripted
+  ``evasive``, the scoring opponent, in a quarter of its worlds; BenchMARL's never meets
+  it). BenchMARL: ``make_experiment("ippo" | "mappo", env={}, model="mlp")``, one group
+  per robot, maps flattened; MAPPO's critics read the global state, IPPO's the observation.
+- **The same batch shape where BenchMARL allows it.** 3,200 env-steps per update (32 worlds
+  x 100 steps: needsrl's ``num_envs x rollout_steps``; BenchMARL's ``frames_per_batch`` and
+  ``n_envs``), 3 epochs of 4 minibatches of 800 steps, gamma 0.9, GAE lambda 0.95, learning
+  rate 1e-3 (needsrl's actor rate). Everything else is each library's own default (needsrl:
+  recurrent needs-guided networks, critic rate 1e-4, gradient clip 0.5; BenchMARL: a 256 x
+  256 tanh MLP, one rate for actor and critic, gradient clip 5, tanh-normal actions). No
+  method is tuned.
+- **The same env-step budget per run** (``env_steps``, default 300,000: BenchMARL is
+  several times slower per env-step on a 2-core machine), seeds 0, 1, 2 by default (at
+  least 2: an interval needs two).
+- **Scores on opponents none of them trained against.** Each run's *final* team (the
+  networks at the end of training for every method: needsrl's ``checkpoint.pt``, not the
+  ``best.pt`` its default config still selects, so that no method gets a selection the
+  others lack) against the scripted targets :data:`TARGETS`, and each run's learned target
+  against the scripted :data:`TEAM`; ``episodes`` episodes each on needsrl's evaluation
+  worlds (``EVAL_SEED`` on, via ``play_episodes``, mean actions). Per method: the mean over
+  seeds, its 95% bootstrap interval (``claims.interval``), every seed listed.
+- **Learning curves** (``curves.png``): the team's return per episode (UAV + UGV) against
+  env-steps, each method against its own learning target (needsrl: ``charts/team_return``;
+  BenchMARL: ``tracking_team_return``). Those targets differ between methods, so the curves
+  show learning; the held-out scores compare. Mean and 95% band over seeds (fig4's).
+
+Resuming: the needsrl runs are a sweep (``OUT/needsrl``, :func:`run_sweep`: finished runs
+are skipped, interrupted ones resume exactly from their checkpoints). A BenchMARL run
+(``OUT/benchmarl/<method>-s<seed>``) is finished once its policies are saved
+(``policies.pt``); an unfinished one restarts from scratch (its folder is removed first:
+BenchMARL's own resume is not used). Runs train side by side on ``workers`` spawned
+processes, one torch thread each; each run's evaluations are cached in its folder
+(``baselines_eval.json``) while the run and the episode count stay the same.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import shutil
+import signal
+import time
+import uuid
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+from typing import Any
+
+from needsrl.configs import InputError, check, to_dict, write_text_atomic
+from needsrl.env.vector import VectorTrackingEnv
+from needsrl.experiments.episodes import JointActor, ScriptedTeam, one_torch_thread, play_episodes
+from needsrl.experiments.evaluate import EVAL_SEED, evaluate_run, load_run
+from needsrl.experiments.fig4 import read_curves
+from needsrl.experiments.sweep import SweepSpec, check_spec_file, plan, run_sweep
+from needsrl.world.config import TARGET
+
+METHODS = ("needsrl", "ippo", "mappo")
+"""The compared methods: needsrl's trainer, then BenchMARL's algorithms."""
+BENCHMARL_METHODS = ("ippo", "mappo")
+DEFAULT_ENV_STEPS = 300_000
+DEFAULT_SEEDS = (0, 1, 2)
+TARGETS = ("evasive", "to_destination", "random_walk")
+"""The scripted targets each run's team meets (none trained against them)."""
+TEAM = "greedy_pursuit"
+"""The scripted team each run's learned target meets."""
+EVAL_ENVS = 25
+"""Worlds per evaluation batch (``evaluate_run``'s default)."""
+NEEDSRL_BASE = {"sparring_fraction": 0.0}
+"""needsrl's overrides of the default TrainConfig: pure self-play, as BenchMARL's."""
+BENCHMARL_BATCH: dict[str, Any] = {
+    "frames_per_batch": 3200,
+    "n_envs": 32,
+    "experiment": {
+        "on_policy_n_minibatch_iters": 3,
+        "on_policy_minibatch_size": 800,
+        "gamma": 0.9,
+        "lr": 1e-3,
+    },
+    "algorithm_overrides": {"lmbda": 0.95},
+}
+"""BenchMARL's settings matched to needsrl's TrainConfig defaults (see the module doc)."""
+QUICK_NEEDSRL = {
+    "num_envs": 2,
+    "rollout_steps": 20,
+    "seq_len": 10,
+    "minibatches": 2,
+    "epochs": 1,
+    "select_episodes": 2,
+    "env.max_steps": 20,
+    "env.n_obstacles": 9,
+}
+QUICK_ENV = {"max_steps": 20, "n_obstacles": 9}
+QUICK_BATCH: dict[str, Any] = {
+    "frames_per_batch": 40,
+    "n_envs": 2,
+    "experiment": {
+        **BENCHMARL_BATCH["experiment"],
+        "on_policy_n_minibatch_iters": 1,
+        "on_policy_minibatch_size": 20,
+    },
+    "algorithm_overrides": {"lmbda": 0.95},
+}
+"""``--quick``: the same pipeline on a tiny world and budget (a test of the pipeline)."""
+QUICK_ENV_STEPS = 2 * 20 * 2
+"""``--quick``'s env-steps per run: two updates of every method."""
+QUICK_EPISODES = 2
+POLICY_FILE = "policies.pt"
+EVAL_FILE = "baselines_eval.json"
+Job = tuple[str, Callable[..., Any], tuple]
+"""``(label, function, arguments)``: a training or evaluation job of the pool."""
+
+
+def needsrl_spec(env_steps: int, seeds: Sequence[int], quick: bool = False) -> SweepSpec:
+    """The needsrl runs: one cell (the default config, self-play), every seed."""
+    base: dict[str, Any] = {"total_env_steps": env_steps, **NEEDSRL_BASE}
+    if quick:
+        base.update(QUICK_NEEDSRL)
+    return SweepSpec(name="baselines", base=base, seeds=tuple(seeds))
+
+
+def benchmarl_settings(method: str, seed: int, env_steps: int, quick: bool = False) -> dict:
+    """``make_experiment``'s keyword arguments of one BenchMARL run."""
+    batch = QUICK_BATCH if quick else BENCHMARL_BATCH
+    env = dict(QUICK_ENV) if quick else {}
+    return {
+        "algorithm": method,
+        "seed": seed,
+        "env_steps": env_steps,
+        "env": env,
+        "model": "mlp",
+        **json.loads(json.dumps(batch)),
+    }
+
+
+def benchmarl_finished(folder: Path, settings: dict) -> bool:
+    """Whether a BenchMARL run folder holds this run's saved policies; saved policies of
+    other settings (but the budget) are refused by name."""
+    from needsrl.interop.benchmarl_eval import read_policies
+
+    path = folder / POLICY_FILE
+    if not path.is_file():
+        return False
+    saved = read_policies(path)["settings"]
+    differ = sorted(k for k in set(saved) | set(settings) if saved.get(k) != settings.get(k))
+    if [k for k in differ if k != "env_steps"]:
+        raise InputError(
+            f"{path}: trained with other settings ({', '.join(differ)} differ: "
+            f"{ {k: saved.get(k) for k in differ} }); use a new --out for another comparison"
+        )
+    return not differ  # another budget: trained again, from scratch
+
+
+def train_benchmarl(folder: str, settings: dict) -> dict[str, Any]:
+    """Train one BenchMARL run from scratch in ``folder`` (removed first) and save its
+    policies there; a pool job."""
+    from needsrl.interop.benchmarl_eval import save_policies
+    from needsrl.interop.benchmarl_task import make_experiment
+
+    path = Path(folder)
+    shutil.rmtree(path, ignore_errors=True)
+    path.mkdir(parents=True)
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)  # Ctrl-C stops it
+    try:
+        start = time.time()
+        experiment = make_experiment(**settings, folder=path)
+        experiment.run()
+        seconds = time.time() - start
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    meta = {"train_seconds": seconds, "run_id": uuid.uuid4().hex}
+    save_policies(experiment, path / POLICY_FILE, settings, meta)
+    return {"minutes": seconds / 60}
+
+
+def train_needsrl(spec: dict, folder: str) -> dict[str, Any]:
+    """Train (or resume) the needsrl sweep, its runs one after another; a pool job."""
+    rows = run_sweep(SweepSpec(**spec), folder, workers=1, progress=False)
+    return {"finished": sum(r["finished"] for r in rows)}
+
+
+def _scores(summary: dict[str, Any]) -> dict[str, float]:
+    out = {k: summary[k] for k in ("success_rate", "tracked_fraction", "team_return")}
+    if TARGET in summary["returns"]:  # the learned target played
+        out["target_return"] = summary["returns"][TARGET]
+    return out
+
+
+def _cached(folder: Path, key: dict, compute: Callable[[], dict]) -> dict[str, Any]:
+    cache = folder / EVAL_FILE
+    if cache.is_file():
+        saved = json.loads(cache.read_text())
+        if saved.get("key") == key:
+            return saved["record"]
+    record = compute()
+    write_text_atomic(cache, json.dumps({"key": key, "record": record}, indent=1))
+    return record
+
+
+def _eval_key(episodes: int, run: str) -> dict[str, Any]:
+    return {
+        "episodes": episodes,
+        "seed": EVAL_SEED,
+        "targets": list(TARGETS),
+        "team": TEAM,
+        "run": run,
+    }
+
+
+def evaluate_needsrl(run: str, episodes: int) -> dict[str, Any]:
+    """A needsrl run's final team against :data:`TARGETS`, its target against :data:`TEAM`."""
+    folder = Path(run)
+    counters = load_run(folder)[1]["counters"]
+
+    def compute() -> dict[str, Any]:
+        n = min(EVAL_ENVS, episodes)
+        out = {t: _scores(evaluate_run(folder, episodes, target=t, num_envs=n)) for t in TARGETS}
+        out[TEAM] = _scores(evaluate_run(folder, episodes, team=TEAM, num_envs=n))
+        return {
+            "evaluations": out,
+            "env_steps": counters["env_steps"],
+            "train_minutes": counters["elapsed"] / 60,
+        }
+
+    key = _eval_key(episodes, f"{counters['env_steps']}@{counters['update']}")
+    return _cached(folder, key, compute)
+
+
+def evaluate_benchmarl(folder: str, episodes: int) -> dict[str, Any]:
+    """A BenchMARL run's saved team against :data:`TARGETS`, its target against :data:`TEAM`."""
+    from needsrl.interop.benchmarl_eval import (
+        TARGET_GROUP,
+        BenchmarlActor,
+        load_experiment,
+        read_policies,
+    )
+    from needsrl.interop.benchmarl_task import TEAM_GROUPS, env_config
+
+    path = Path(folder)
+    saved = read_policies(path / POLICY_FILE)
+
+    def compute() -> dict[str, Any]:
+        experiment = load_experiment(path / POLICY_FILE)
+        config = env_config(saved["settings"]["env"])
+        plays = [(t, t, BenchmarlActor(experiment, TEAM_GROUPS)) for t in TARGETS]
+        team = JointActor(ScriptedTeam(TEAM), BenchmarlActor(experiment, [TARGET_GROUP]))
+        out = {}
+        for name, scripted, actor in [*plays, (TEAM, None, team)]:
+            env = VectorTrackingEnv(
+                config, min(EVAL_ENVS, episodes), target_policy=scripted, autoreset=False
+            )
+            try:
+                out[name] = _scores(play_episodes(env, episodes, actor, EVAL_SEED).summary())
+            finally:
+                env.close()
+        return {
+            "evaluations": out,
+            "env_steps": saved["total_frames"],
+            "train_minutes": saved["meta"]["train_seconds"] / 60,
+        }
+
+    return _cached(path, _eval_key(episodes, saved["meta"]["run_id"]), compute)
+
+
+def _init_worker() -> None:
+    import torch
+
+    torch.set_num_threads(1)  # runs side by side, one core each
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # a job re-enables it while it runs
+
+
+def run_jobs(jobs: list[Job], workers: int, progress: bool = True) -> dict[str, Any]:
+    """Every job's result by label, ``workers`` side by side in spawned processes (one:
+    in this process, one after another). A failed job does not stop the others; then a
+    bug is re-raised, and bad inputs raise one :class:`InputError` naming the jobs."""
+    results: dict[str, Any] = {}
+    errors: dict[str, BaseException] = {}
+
+    def done(label: str, value: Any = None, err: BaseException | None = None) -> None:
+        if isinstance(err, KeyboardInterrupt):
+            raise err
+        if err is not None:
+            errors[label] = err
+        else:
+            results[label] = value
+        if progress:
+            print(f"baselines: {label}: {'failed: ' + str(err) if err else 'done'}", flush=True)
+
+    if workers == 1 or len(jobs) <= 1:
+        with one_torch_thread():
+            for label, fn, args in jobs:
+                try:
+                    value = fn(*args)
+                except Exception as err:
+                    done(label, err=err)
+                else:
+                    done(label, value)
+    elif jobs:
+        context = multiprocessing.get_context("spawn")  # no fork of a process holding torch
+        with ProcessPoolExecutor(
+            min(workers, len(jobs)), mp_context=context, initializer=_init_worker
+        ) as pool:
+            futures = {pool.submit(fn, *args): label for label, fn, args in jobs}
+            try:
+                for future in as_completed(futures):
+                    err = future.exception()
+                    done(futures[future], None if err else future.result(), err)
+            except KeyboardInterrupt:
+                for future in futures:
+                    future.cancel()  # queued jobs never start; needsrl's running ones save
+                raise
+    bugs = [e for e in errors.values() if not isinstance(e, InputError)]
+    if bugs:
+        raise bugs[0]
+    if errors:
+        failed = "; ".join(f"{label}: {err}" for label, err in errors.items())
+        raise InputError(f"{len(errors)} of {len(jobs)} jobs failed: {failed}")
+    return results
+
+
+def _check_args(env_steps: int, seeds: Sequence[int], workers: int, episodes: int) -> None:
+    for name, value in (("env_steps", env_steps), ("workers", workers), ("episodes", episodes)):
+        ok = isinstance(value, int) and not isinstance(value, bool) and value >= 1
+        check(ok, name, "an integer >= 1", value)
+    ok = isinstance(seeds, (tuple, list)) and len(seeds) >= 2 and len(set(seeds)) == len(seeds)
+    check(ok, "seeds", "at least 2 distinct seeds (an interval needs 2; the issue asks 3)", seeds)
+    for s in seeds:
+        check(
+            isinstance(s, int) and not isinstance(s, bool) and s >= 0,
+            "seeds",
+            "integers >= 0",
+            seeds,
+        )
+
+
+def run_baselines(
+    out: str | Path,
+    env_steps: int = DEFAULT_ENV_STEPS,
+    seeds: Sequence[int] = DEFAULT_SEEDS,
+    workers: int = 2,
+    episodes: int = 100,
+    quick: bool = False,
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Train every (method, seed) run not finished under ``out``, evaluate them, and write
+    ``baselines.md``, ``baselines.json`` and ``curves.png`` there; returns the JSON's numbers."""
+    from needsrl.experiments.baselines_report import benchmarl_curve, write_report
+
+    _check_args(env_steps, seeds, workers, episodes)
+    seeds = tuple(seeds)
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out: {out} is a file; allowed: a folder (created if missing)")
+    spec = needsrl_spec(env_steps, seeds, quick)
+    needsrl_runs = {r.seed: out / "needsrl" / r.name for r in plan(spec)}
+    check_spec_file(out / "needsrl", spec)  # before any run trains, as every refusal here
+    settings = {
+        (m, s): benchmarl_settings(m, s, env_steps, quick) for m in BENCHMARL_METHODS for s in seeds
+    }
+    folders = {(m, s): out / "benchmarl" / f"{m}-s{s}" for m, s in settings}
+    jobs: list[Job] = [
+        ("needsrl (every seed)", train_needsrl, (to_dict(spec), str(out / "needsrl")))
+    ]
+    jobs += [
+        (f"{m} seed {s}", train_benchmarl, (str(folders[m, s]), settings[m, s]))
+        for m, s in settings
+        if not benchmarl_finished(folders[m, s], settings[m, s])
+    ]
+    run_jobs(jobs, workers, progress)
+    evals: list[Job] = [
+        (f"needsrl {s}", evaluate_needsrl, (str(r), episodes)) for s, r in needsrl_runs.items()
+    ]
+    evals += [(f"{m} {s}", evaluate_benchmarl, (str(folders[m, s]), episodes)) for m, s in folders]
+    records = run_jobs(evals, workers, progress=False)
+    runs = {m: [records[f"{m} {s}"] for s in seeds] for m in METHODS}
+    curves = {
+        "needsrl": [
+            read_curves(r, ["charts/team_return"])["charts/team_return"]
+            for r in needsrl_runs.values()
+        ]
+    }
+    curves.update({m: [benchmarl_curve(folders[m, s]) for s in seeds] for m in BENCHMARL_METHODS})
+    names = {"needsrl": [str(r) for r in needsrl_runs.values()]}
+    names.update({m: [str(folders[m, s]) for s in seeds] for m in BENCHMARL_METHODS})
+    setting = {
+        "env_steps": env_steps,
+        "seeds": list(seeds),
+        "episodes": episodes,
+        "quick": quick,
+        "needsrl": spec.base,
+        "benchmarl": {
+            k: v
+            for k, v in settings[BENCHMARL_METHODS[0], seeds[0]].items()
+            if k not in ("algorithm", "seed")
+        },
+    }
+    return write_report(out, setting, runs, names, curves)

@@ -1,0 +1,227 @@
+"""The report of ``needsrl reproduce baselines``: ``baselines.md``, ``baselines.json`` and
+``curves.png`` from the runs' evaluations and learning curves (see
+:mod:`needsrl.experiments.baselines` for the comparison's rules)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from needsrl.configs import write_text_atomic
+from needsrl.experiments.baselines import METHODS, TARGETS, TEAM
+from needsrl.experiments.claims import final_return, interval, sample_mean
+from needsrl.experiments.evaluate import EVAL_SEED
+from needsrl.experiments.fig4 import seed_band
+
+LABELS = {
+    "needsrl": "needsrl (needs-guided independent PPO)",
+    "ippo": "BenchMARL IPPO",
+    "mappo": "BenchMARL MAPPO",
+}
+METRICS = ("success_rate", "tracked_fraction", "team_return")
+Curve = tuple[np.ndarray, np.ndarray]
+
+
+def benchmarl_curve(folder: Path) -> Curve:
+    """A BenchMARL run's team return per episode against env-steps (its CSV logs)."""
+    from needsrl.interop.benchmarl_task import read_curve
+
+    steps, values = read_curve(folder)
+    return steps.astype(np.float64), values
+
+
+def _stat(values: list[float]) -> dict[str, Any]:
+    mean, low, high = interval((values,), sample_mean)
+    return {"mean": mean, "low": low, "high": high, "seeds": values}
+
+
+def summarize(runs: dict[str, list[dict]]) -> dict[str, dict[str, dict[str, Any]]]:
+    """Per evaluation (each scripted target, then the scripted team), per method, per
+    metric: the mean over seeds, its 95% bootstrap interval and every seed's value."""
+    out: dict[str, dict[str, dict[str, Any]]] = {}
+    for name in (*TARGETS, TEAM):
+        metrics = (*METRICS, "target_return") if name == TEAM else METRICS
+        out[name] = {
+            m: {k: _stat([r["evaluations"][name][k] for r in runs[m]]) for k in metrics}
+            for m in METHODS
+        }
+    return out
+
+
+def _fmt(s: dict[str, Any], digits: int = 2) -> str:
+    return f"{s['mean']:.{digits}f} [{s['low']:.{digits}f}, {s['high']:.{digits}f}]"
+
+
+def _seeds(s: dict[str, Any], digits: int = 2) -> str:
+    return ", ".join(f"{v:.{digits}f}" for v in s["seeds"])
+
+
+def verdict(stats: dict[str, dict[str, Any]], higher: bool = True) -> str:
+    """Which method has the best mean (``higher`` or lower), and whether the intervals of
+    the best clear each other method's."""
+    order = sorted(METHODS, key=lambda m: stats[m]["mean"], reverse=higher)
+    top = [m for m in order if stats[m]["mean"] == stats[order[0]]["mean"]]
+    if len(top) == len(order):
+        return f"every method has the same mean ({stats[top[0]]['mean']:.2f})."
+    parts = []
+    for other in order[len(top) :]:
+        b = stats[other]
+        apart = all(
+            stats[t]["low"] > b["high"] if higher else stats[t]["high"] < b["low"] for t in top
+        )
+        how = "the intervals do not overlap" if apart else "the intervals overlap"
+        parts.append(f"{'ahead of' if apart else 'not separated from'} {LABELS[other]} ({how})")
+    best = " and ".join(f"**{LABELS[m]}**" for m in top) + (" (tied)" if len(top) > 1 else "")
+    return f"best mean: {best}, " + "; ".join(parts) + "."
+
+
+def _batch(setting: dict[str, Any]) -> str:
+    """The shared batch shape, in words, from the BenchMARL settings (needsrl's match)."""
+    b = setting["benchmarl"]
+    frames, envs, exp = b["frames_per_batch"], b["n_envs"], b["experiment"]
+    size = exp["on_policy_minibatch_size"]
+    return (
+        f"{frames:,} env-steps per update ({envs} worlds x {frames // envs} steps), "
+        f"{exp['on_policy_n_minibatch_iters']} epoch(s) of {frames // size} minibatches, gamma "
+        f"{exp['gamma']}, GAE lambda {b['algorithm_overrides']['lmbda']}, learning rate "
+        f"{exp['lr']:g}"
+    )
+
+
+def markdown(setting: dict[str, Any], summary: dict, final: dict, runs: dict) -> str:
+    """``baselines.md``: the setting, the held-out scores, the curves' ends, the run times."""
+    seeds = ", ".join(map(str, setting["seeds"]))
+    lines = [
+        "# needsrl against BenchMARL's IPPO and MAPPO",
+        "",
+        f"{setting['env_steps']:,} env-steps per run, seeds {seeds}"
+        f"{' (--quick: a tiny world and budget, a test of the pipeline)' if setting['quick'] else ''}. "
+        "The paper's setting for every method: every robot learns, the target too, and no "
+        "scripted opponent trains anyone (needsrl: the default TrainConfig with "
+        "sparring_fraction=0; BenchMARL: one group per robot, its default MLP on flattened "
+        "maps). The same batch shape: "
+        f"{_batch(setting)}; everything else each library's default, no method tuned.",
+        "",
+        f"Scores: each run's final networks (no checkpoint selection, for any method), "
+        f"{setting['episodes']} episodes per opponent on needsrl's evaluation worlds "
+        f"(seeds from {EVAL_SEED:,}), mean actions, against opponents none of them trained "
+        "against. Per method: mean over seeds [95% bootstrap interval], then every seed.",
+        "",
+        "## The team against scripted targets",
+    ]
+    for name in TARGETS:
+        lines += [
+            "",
+            f"### {name}",
+            "",
+            "| method | success rate | tracked fraction | team return | success per seed |",
+            "|---|---:|---:|---:|---|",
+        ]
+        for m in METHODS:
+            s = summary[name][m]
+            lines.append(
+                f"| {LABELS[m]} | {_fmt(s['success_rate'])} | {_fmt(s['tracked_fraction'])} | "
+                f"{_fmt(s['team_return'], 1)} | {_seeds(s['success_rate'])} |"
+            )
+        lines += ["", "Success: " + verdict({m: summary[name][m]["success_rate"] for m in METHODS})]
+    lines += [
+        "",
+        f"## The learned target against the scripted {TEAM} team",
+        "",
+        "The team's success against each run's learned target: lower means the target evades "
+        "better.",
+        "",
+        "| method | team's success rate | tracked fraction | target return | success per seed |",
+        "|---|---:|---:|---:|---|",
+    ]
+    for m in METHODS:
+        s = summary[TEAM][m]
+        lines.append(
+            f"| {LABELS[m]} | {_fmt(s['success_rate'])} | {_fmt(s['tracked_fraction'])} | "
+            f"{_fmt(s['target_return'], 1)} | {_seeds(s['success_rate'])} |"
+        )
+    stats = {m: summary[TEAM][m]["success_rate"] for m in METHODS}
+    lines += ["", "Evasion (the team's success, lower is better): " + verdict(stats, False)]
+    lines += [
+        "",
+        "## Learning curves",
+        "",
+        "`curves.png`: the team's return per episode (UAV + UGV) against env-steps during "
+        "training, mean and 95% band over seeds. Each method trains against its own learning "
+        "target, and those differ between methods: the curves show learning, the held-out "
+        "scores above compare. The last 10% of each curve (team return):",
+        "",
+        "| method | final team return in training | per seed | env-steps per run | "
+        "minutes per run |",
+        "|---|---:|---|---:|---:|",
+    ]
+    for m in METHODS:
+        steps = sorted({r["env_steps"] for r in runs[m]})
+        minutes = np.mean([r["train_minutes"] for r in runs[m]])
+        lines.append(
+            f"| {LABELS[m]} | {_fmt(final[m], 1)} | {_seeds(final[m], 1)} | "
+            f"{', '.join(f'{s:,}' for s in steps)} | {minutes:.1f} |"
+        )
+    lines += [
+        "",
+        "Env-steps: as trained (each library ends the batch that crosses the budget). "
+        "Minutes: wall time of training on the machine that ran it (runs side by side on its "
+        "cores, one torch thread each).",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def plot(curves: dict[str, list[Curve]], path: Path) -> dict[str, dict[str, list[float]]]:
+    """``curves.png``: one curve and band per method; returns the plotted numbers."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(7, 4.2), layout="constrained")
+    ax = fig.subplots()
+    drawn = {}
+    for m in METHODS:
+        grid, mean, low, high = seed_band(curves[m])
+        (line,) = ax.plot(grid, mean, label=LABELS[m])
+        ax.fill_between(grid, low, high, color=line.get_color(), alpha=0.2, linewidth=0)
+        drawn[m] = {
+            k: v.tolist()
+            for k, v in zip(
+                ("env_steps", "mean", "low", "high"), (grid, mean, low, high), strict=True
+            )
+        }
+    ax.set_xlabel("env-steps")
+    ax.set_ylabel("team return per episode (mean, 95% band)")
+    ax.set_title(
+        "team return in training, each method against its own learning target", fontsize=10
+    )
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.savefig(path, dpi=100)
+    return drawn
+
+
+def write_report(
+    out: Path,
+    setting: dict[str, Any],
+    runs: dict[str, list[dict]],
+    names: dict[str, list[str]],
+    curves: dict[str, list[Curve]],
+) -> dict[str, Any]:
+    """Write ``baselines.md``, ``baselines.json`` and ``curves.png`` into ``out``."""
+    summary = summarize(runs)
+    final = {m: _stat([final_return(v) for _, v in curves[m]]) for m in METHODS}
+    drawn = plot(curves, out / "curves.png")
+    result = {
+        "setting": setting,
+        "summary": summary,
+        "final_training_return": final,
+        "runs": {
+            m: [{"run": n, **r} for n, r in zip(names[m], runs[m], strict=True)] for m in METHODS
+        },
+        "curves": drawn,
+    }
+    write_text_atomic(out / "baselines.json", json.dumps(result, indent=1))
+    write_text_atomic(out / "baselines.md", markdown(setting, summary, final, runs))
+    return result

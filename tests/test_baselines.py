@@ -1,0 +1,263 @@
+"""needsrl against BenchMARL's IPPO and MAPPO: the BenchMARL actor, its saved policies, and
+the reproduce pipeline on a tiny budget (the torchrl extra with BenchMARL; CI installs it)."""
+
+from __future__ import annotations
+
+import json
+import math
+import operator
+
+import numpy as np
+import pytest
+import torch
+from torchrl.envs import Compose, TransformedEnv
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+from needsrl.cli.main import main
+from needsrl.configs import InputError, check
+from needsrl.env.vector import VectorTrackingEnv
+from needsrl.experiments import baselines
+from needsrl.experiments.episodes import play_episodes
+from needsrl.interop.benchmarl_eval import (
+    BenchmarlActor,
+    load_experiment,
+    read_policies,
+    save_policies,
+)
+from needsrl.interop.benchmarl_task import TrackingTask, env_config, make_experiment
+
+MAX_STEPS = 10
+SETTINGS = {
+    # 2 worlds x 10 steps a batch, 2 batches: weights that moved away from their start.
+    "algorithm": "ippo",
+    "seed": 0,
+    "env_steps": 4 * MAX_STEPS,
+    "env": {"max_steps": MAX_STEPS, "n_obstacles": 9},
+    "model": "mlp",
+    "frames_per_batch": 2 * MAX_STEPS,
+    "n_envs": 2,
+    "experiment": {"on_policy_n_minibatch_iters": 1, "on_policy_minibatch_size": MAX_STEPS},
+    "algorithm_overrides": {"lmbda": 0.95},
+}
+SEED = 123
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    """A tiny trained IPPO experiment (every robot learns) and its saved policies."""
+    folder = tmp_path_factory.mktemp("ippo")
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        exp = make_experiment(**SETTINGS, folder=folder)
+        exp.run()
+    finally:
+        torch.set_num_threads(threads)
+    save_policies(exp, folder / "policies.pt", SETTINGS, {"note": "test"})
+    return exp, folder / "policies.pt"
+
+
+class Recorder:
+    """An actor that keeps every action another actor chose."""
+
+    def __init__(self, actor):
+        self.actor, self.actions = actor, []
+
+    def reset(self, env, seed):
+        self.actor.reset(env, seed)
+
+    def __call__(self, obs):
+        out = self.actor(obs)
+        self.actions.append(out)
+        return out
+
+    def stacked(self):
+        return {a: np.concatenate([x[a] for x in self.actions]) for a in self.actions[0]}
+
+
+def _play(actor, episodes=1, target_policy=None, num_envs=1):
+    env = VectorTrackingEnv(
+        env_config(SETTINGS["env"]), num_envs, target_policy=target_policy, autoreset=False
+    )
+    rec = Recorder(actor)
+    try:
+        log = play_episodes(env, episodes, rec, SEED)
+    finally:
+        env.close()
+    return log, rec.stacked()
+
+
+def _benchmarl_rollout(exp, groups, task_config):
+    """One episode in BenchMARL's own env (the task's env function and transforms), seeded
+    as needsrl's episode, with the policies' deterministic actions."""
+    task = TrackingTask.TRACKING.get_task({**SETTINGS["env"], **task_config})
+    raw = task.get_env_fun(1, True, 0, "cpu")()
+    env = TransformedEnv(raw, Compose(*task.get_env_transforms(raw)))
+    policies = [exp.algorithm.get_policy_for_loss(g) for g in groups]
+
+    def policy(td):
+        for p in policies:
+            td = p(td)
+        return td
+
+    try:
+        with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
+            td = env.reset(seed=SEED)
+            roll = env.rollout(MAX_STEPS, policy=policy, auto_reset=False, tensordict=td)
+    finally:
+        env.close()
+    return {exp.group_map[g][0]: roll[g, "action"][:, 0].numpy() for g in groups}
+
+
+def test_the_actor_plays_the_benchmarl_policies_deterministic_actions(trained):
+    exp, _ = trained
+    groups = ["uav", "ugv", "target"]
+    log, mine = _play(BenchmarlActor(exp, groups))
+    theirs = _benchmarl_rollout(exp, groups, {})
+    assert set(mine) == set(theirs) == {"uav_0", "ugv_0", "target_0"}
+    for agent, actions in theirs.items():
+        assert actions.shape == (MAX_STEPS, 2)
+        np.testing.assert_array_equal(mine[agent], actions)
+        assert np.ptp(actions, axis=0).max() > 0  # not one constant action
+    # The team alone against a scripted target (the target's map is then no observation).
+    _, mine = _play(BenchmarlActor(exp), target_policy="evasive")
+    theirs = _benchmarl_rollout(exp, ["uav", "ugv"], {"target_policy": "evasive"})
+    assert set(mine) == set(theirs) == {"uav_0", "ugv_0"}
+    for agent, actions in theirs.items():
+        np.testing.assert_array_equal(mine[agent], actions)
+
+
+def test_saved_policies_play_the_same_episodes_after_loading(trained):
+    exp, path = trained
+    before, acts_before = _play(
+        BenchmarlActor(exp), episodes=3, target_policy="evasive", num_envs=2
+    )
+    loaded = load_experiment(path)
+    after, acts_after = _play(
+        BenchmarlActor(loaded), episodes=3, target_policy="evasive", num_envs=2
+    )
+    assert after.summary() == before.summary() and before.summary()["episodes"] == 3
+    for agent in acts_before:
+        np.testing.assert_array_equal(acts_after[agent], acts_before[agent])
+    assert loaded.total_frames == exp.total_frames == SETTINGS["env_steps"]
+    saved = read_policies(path)
+    assert saved["settings"] == SETTINGS and saved["meta"] == {"note": "test"}
+    # The weights came from the file: the same settings untrained play otherwise.
+    fresh = make_experiment(**SETTINGS, folder=path.parent / "fresh")
+    fresh.close()
+    _, acts_fresh = _play(BenchmarlActor(fresh), episodes=3, target_policy="evasive", num_envs=2)
+    assert not np.array_equal(acts_fresh["uav_0"], acts_before["uav_0"])
+
+
+def test_bad_saved_policies_and_groups_are_refused_by_name(trained, tmp_path):
+    exp, path = trained
+    with pytest.raises(InputError, match="nothing.pt: no saved BenchMARL policies"):
+        load_experiment(tmp_path / "nothing.pt")
+    junk = tmp_path / "junk.pt"
+    junk.write_bytes(b"not a torch file")
+    with pytest.raises(InputError, match="junk.pt: not a file of saved BenchMARL policies"):
+        load_experiment(junk)
+    other = tmp_path / "other.pt"
+    torch.save({"format": "something else"}, other)
+    with pytest.raises(InputError, match="other.pt: format 'something else'; expected"):
+        load_experiment(other)
+    data = read_policies(path)
+    key = next(k for k, v in data["groups"]["ugv"].items() if isinstance(v, torch.Tensor))
+    data["groups"]["ugv"][key] = torch.zeros(3, 3)
+    bad = tmp_path / "bad.pt"
+    torch.save(data, bad)
+    with pytest.raises(InputError, match=rf"bad.pt: ugv's policy: {key} has shape \(3, 3\)"):
+        load_experiment(bad)
+    with pytest.raises(InputError, match="settings.algorithm: got 'mappo'"):
+        save_policies(exp, tmp_path / "x.pt", {**SETTINGS, "algorithm": "mappo"})
+    with pytest.raises(InputError, match="settings: got \\['lr'\\]"):
+        save_policies(exp, tmp_path / "x.pt", {**SETTINGS, "lr": 1.0})
+    with pytest.raises(InputError, match="groups: got \\['dog'\\]"):
+        BenchmarlActor(exp, ["dog"])
+    with pytest.raises(InputError, match="groups: target plays target_0, which this env"):
+        _play(BenchmarlActor(exp, ["target"]), target_policy="evasive")
+    # A comparison folder made with other settings is refused; another budget retrains.
+    settings = baselines.benchmarl_settings("ippo", 0, SETTINGS["env_steps"])
+    saved = {**settings, "n_envs": 2}
+    folder = tmp_path / "run"
+    folder.mkdir()
+    save_policies(exp, folder / baselines.POLICY_FILE, {**saved, "env": SETTINGS["env"]})
+    with pytest.raises(InputError, match="trained with other settings \\(env, n_envs differ"):
+        baselines.benchmarl_finished(folder, settings)
+    save_policies(exp, folder / baselines.POLICY_FILE, {**settings, "env_steps": 10})
+    assert not baselines.benchmarl_finished(folder, settings)
+    save_policies(exp, folder / baselines.POLICY_FILE, settings)
+    assert baselines.benchmarl_finished(folder, settings)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"seeds": (0,)}, "seeds: got \\(0,\\)"),
+        ({"seeds": (1, 1)}, "seeds: got \\(1, 1\\)"),
+        ({"env_steps": 0}, "env_steps: got 0"),
+        ({"workers": 0}, "workers: got 0"),
+        ({"episodes": 0}, "episodes: got 0"),
+    ],
+)
+def test_bad_comparison_settings_are_refused_by_name(tmp_path, kwargs, field):
+    with pytest.raises(InputError, match=field):
+        baselines.run_baselines(tmp_path / "out", **kwargs)
+    assert not (tmp_path / "out").exists()
+
+
+def test_jobs_run_side_by_side_and_failures_are_named():
+    jobs = [("add", operator.add, (1, 2)), ("pow", pow, (2, 10))]
+    assert baselines.run_jobs(jobs, workers=2, progress=False) == {"add": 3, "pow": 1024}
+    bad = [*jobs, ("refused", check, (False, "field", "something", 1))]
+    with pytest.raises(InputError, match="1 of 3 jobs failed: refused: field: got 1"):
+        baselines.run_jobs(bad, workers=1, progress=False)
+    with pytest.raises(ValueError, match="math domain error"):
+        baselines.run_jobs([*bad, ("bug", math.sqrt, (-1.0,))], workers=1, progress=False)
+
+
+def test_reproduce_baselines_quick_writes_the_report_and_resumes(tmp_path, monkeypatch):
+    out = tmp_path / "baselines"
+    args = ["reproduce", "baselines", "--out", str(out), "--quick", "--seeds", "2"]
+    assert main([*args, "--workers", "1", "--quiet"]) == 0
+    for name in ("baselines.md", "baselines.json", "curves.png"):
+        assert (out / name).stat().st_size > 0, name
+    result = json.loads((out / "baselines.json").read_text())
+    assert set(result["summary"]) == {*baselines.TARGETS, baselines.TEAM}
+    for methods in result["summary"].values():
+        assert set(methods) == set(baselines.METHODS)
+        for stats in methods.values():
+            s = stats["success_rate"]
+            assert len(s["seeds"]) == 2 and s["low"] <= s["mean"] <= s["high"]
+    assert result["setting"]["needsrl"]["sparring_fraction"] == 0.0
+    assert result["setting"]["benchmarl"]["env"] == baselines.QUICK_ENV
+    for m in baselines.METHODS:
+        assert all(r["env_steps"] == baselines.QUICK_ENV_STEPS for r in result["runs"][m])
+        assert len(result["curves"][m]["mean"]) > 0
+    report = (out / "baselines.md").read_text()
+    assert "BenchMARL IPPO" in report and "BenchMARL MAPPO" in report and "evasive" in report
+
+    # Again: nothing is trained or evaluated twice.
+    def fail(*a, **k):
+        pytest.fail("trained or evaluated again")
+
+    for name in ("train_benchmarl", "evaluate_run", "play_episodes"):
+        monkeypatch.setattr(baselines, name, fail)
+    metrics = out / "needsrl" / "base-s0" / "metrics.jsonl"
+    before = metrics.read_text()
+    assert main([*args, "--workers", "1", "--quiet"]) == 0
+    assert metrics.read_text() == before
+    assert json.loads((out / "baselines.json").read_text())["summary"] == result["summary"]
+    # An unfinished BenchMARL run (no saved policies) trains again from scratch, alone.
+    monkeypatch.undo()
+    trainings = []
+    real = baselines.train_benchmarl
+    monkeypatch.setattr(baselines, "train_benchmarl", lambda *a: trainings.append(a[0]) or real(*a))
+    (out / "benchmarl" / "ippo-s1" / baselines.POLICY_FILE).unlink()
+    (out / "benchmarl" / "ippo-s1" / "stale").write_text("")
+    assert main([*args, "--workers", "1", "--quiet"]) == 0
+    assert trainings == [str(out / "benchmarl" / "ippo-s1")]
+    assert not (out / "benchmarl" / "ippo-s1" / "stale").exists()
+    assert main([*args, "--seeds", "1"]) == 2  # intervals need two seeds
+    assert main([*args, "--scenario", "occluded"]) == 2  # fig4's option
+    assert main(args[:-3] + ["--seeds", "2"]) == 2  # not --quick: another needsrl sweep

@@ -14,8 +14,9 @@ update, 3 epochs of 4 minibatches, gamma 0.9, lambda 0.95):
 - **needsrl**: its own trainer, default config (32 worlds batched, the paper's CNN-LSTM
   networks with the same-step prediction exchange, a quarter of the worlds sparring).
 - **RLlib PPO + NeedsRLModule**: the same networks under RLlib's new API stack
-  (:mod:`needsrl.interop.rllib_module`), one env in the driver process (no remote env
-  runners, so its CPU time is counted), sequences of 20 steps.
+  (:mod:`needsrl.interop.rllib_module`), 32 worlds in the driver process (one local env
+  runner, so its CPU time is counted; RLlib batches their inference), sequences of 20
+  steps.
 - **BenchMARL IPPO / MAPPO**: BenchMARL's own models on the task of
   :mod:`needsrl.interop.benchmarl_task`.
 """
@@ -84,7 +85,7 @@ def rllib_throughput(env_steps: int) -> Throughput:
     cfg = TrainConfig()
     config = (
         ppo_config(cfg.env, max_seq_len=cfg.seq_len)
-        .env_runners(num_env_runners=0)
+        .env_runners(num_env_runners=0, num_envs_per_env_runner=cfg.num_envs)
         .training(
             train_batch_size_per_learner=cfg.env_steps_per_update,
             minibatch_size=cfg.env_steps_per_update // cfg.minibatches,
@@ -119,9 +120,12 @@ def rllib_throughput(env_steps: int) -> Throughput:
 def benchmarl_throughput(algorithm: str, env_steps: int) -> Throughput:
     """BenchMARL's ``algorithm`` (its default MLP on flattened maps) at needsrl's batch
     shape, every robot learning; ``Experiment.run()`` is timed (its first batch included)."""
+    import logging
     import tempfile
 
     from needsrl.interop.benchmarl_task import make_experiment, read_scalar
+
+    logging.getLogger("torchrl").setLevel(logging.WARNING)  # its INFO lines go to stdout
 
     cfg = TrainConfig()
     with tempfile.TemporaryDirectory(prefix="needsrl-bench-benchmarl-") as folder:

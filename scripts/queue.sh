@@ -7,5 +7,6 @@ cd "$(dirname "$0")/.."
 BIN=${BIN:-.venv/bin}
 $BIN/needsrl reproduce fig4 --out results/fig4 --workers 2            # issue 10 (~5.5 h)
 $BIN/needsrl reproduce fig3 --out results/fig3 --sweep results/fig4   # issue 10
+$BIN/needsrl sweep specs/target_mean.yaml --out results/target_mean --workers 2 --quiet  # issue 9
 $BIN/needsrl reproduce baselines --out results/baselines --workers 2  # issue 11 (~3 h)
 $BIN/needsrl sweep specs/selfplay.yaml --out results/selfplay --workers 2 --quiet  # issue 9

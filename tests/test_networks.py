@@ -48,3 +48,32 @@ def test_a_network_that_does_not_fit_is_refused_with_the_source_named(rollout):
     state = {k: v for k, v in net.state_dict().items() if not k.startswith("norm.")}
     with pytest.raises(ValueError, match=r"runs/old \(uav_0\): its network does not fit"):
         load_network(net, state, "runs/old (uav_0)")
+
+
+@pytest.mark.parametrize("actor_mean", ["tanh", "linear"])
+def test_a_saturated_tanh_mean_passes_no_gradient_and_a_linear_one_does(actor_mean):
+    """Why ``actor_mean: linear`` exists: a mean pushed to a corner of the action box
+    (pre-activation 4) can come back only if its gradient survives."""
+    from needsrl.agents.networks import RobotNetwork
+
+    env = make_vector_env(EnvConfig(), 1)
+    net = RobotNetwork(env.observation_space("target_0"), AgentConfig(actor_mean=actor_mean), False)
+    env.close()
+    with torch.no_grad():
+        net.actor[-1].bias.fill_(4.0)
+    mean = net.policy(torch.zeros(1, net.actor[0].in_features)).mean
+    mean.sum().backward()
+    grad = net.actor[-1].bias.grad
+    if actor_mean == "tanh":
+        assert torch.allclose(mean, torch.tanh(torch.tensor(4.0)).expand(1, 2))
+        assert grad.abs().max() < 2e-3  # 1 - tanh(4)^2
+    else:
+        assert torch.allclose(mean, torch.full((1, 2), 4.0))  # the env clips the action
+        assert torch.allclose(grad, torch.ones(2))
+
+
+def test_an_unknown_actor_mean_is_refused_by_name():
+    from needsrl.configs import InputError
+
+    with pytest.raises(InputError, match="actor_mean"):
+        AgentConfig(actor_mean="sigmoid")

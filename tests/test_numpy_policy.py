@@ -34,8 +34,10 @@ def _shapes(space) -> dict:
     return {k: s.shape for k, s in space.spaces.items()}
 
 
-@pytest.mark.parametrize("mode", NEEDS_MODES)
-def test_team_policy_matches_torch_over_an_episode(mode):
+@pytest.mark.parametrize(
+    "mode, actor_mean", [(m, "tanh") for m in NEEDS_MODES] + [("all", "linear")]
+)
+def test_team_policy_matches_torch_over_an_episode(mode, actor_mean):
     """Every needs mode, the same-step exchange, actions, predictions and values."""
     torch.manual_seed(0)
     fixed = (0.2, 0.5, 0.3) if mode.startswith("fixed") else None
@@ -43,7 +45,9 @@ def test_team_policy_matches_torch_over_an_episode(mode):
     obs, _ = env.reset(seed=3)
     spaces = {a: env.observation_space(a) for a in env.possible_agents}
     agents = NeedsAgents(
-        spaces, AgentConfig(needs_mode=mode, fixed_shares=fixed), env.possible_agents
+        spaces,
+        AgentConfig(needs_mode=mode, fixed_shares=fixed, actor_mean=actor_mean),
+        env.possible_agents,
     )
     _perturbed(agents)
     policies = {a: NumpyPolicy(agents.networks[a], _shapes(spaces[a])) for a in agents.agents}

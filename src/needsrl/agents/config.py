@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from needsrl.configs import check, check_finite
 
 NEEDS_MODES = ("all", "own", "others", "none", "fixed_own", "fixed_others")
+ACTOR_MEANS = ("tanh", "linear")
 
 
 @dataclass(frozen=True)
@@ -33,6 +34,8 @@ class AgentConfig:
     """Hidden width of each need predictor and of the alignment net."""
     decision_hidden: tuple[int, int] = (42, 100)
     """Widths of the actor's and the critic's 2-layer MLPs (the paper's 42 then 100 units)."""
+    actor_mean: str = "tanh"
+    """The Gaussian policy's mean: tanh (bounded to the action box) or linear (unbounded; the env clips actions, as CleanRL's continuous PPO). A saturated tanh passes no gradient, so a mean pushed to a corner of the box stays there (BENCHMARKS.md, issue 9)."""
     init_log_std: float = -0.5
     """Initial log standard deviation of the Gaussian policy."""
     huber_delta: float = 1.5
@@ -47,6 +50,9 @@ class AgentConfig:
             "needs_mode",
             f"one of {NEEDS_MODES}",
             self.needs_mode,
+        )
+        check(
+            self.actor_mean in ACTOR_MEANS, "actor_mean", f"one of {ACTOR_MEANS}", self.actor_mean
         )
         fixed = self.needs_mode.startswith("fixed_")
         if fixed:

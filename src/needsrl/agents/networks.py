@@ -149,8 +149,9 @@ class RobotNetwork(nn.Module):
     the team, the teammate's map features and ``comm``'s link flag and teammate pose (which
     register the teammate's map, sent in the teammate's frame).
 
-    The Gaussian actor's mean is ``tanh``-bounded to the action box [-1, 1]; samples may fall
-    outside it and the env clips them (log-probabilities are of the unclipped samples).
+    The Gaussian actor's mean is ``tanh``-bounded to the action box [-1, 1] (or, with
+    ``actor_mean: linear``, unbounded); samples may fall outside the box and the env clips
+    them (log-probabilities are of the unclipped samples).
     """
 
     def __init__(self, obs_space: spaces.Dict, config: AgentConfig, team: bool) -> None:
@@ -323,7 +324,9 @@ class RobotNetwork(nn.Module):
 
     def policy(self, x: torch.Tensor) -> Normal:
         """The Gaussian policy over the 2-D action for decision inputs ``x``."""
-        mean = torch.tanh(self.actor(x))
+        mean = self.actor(x)
+        if self.config.actor_mean == "tanh":
+            mean = torch.tanh(mean)
         return Normal(mean, self.log_std.exp().expand_as(mean), validate_args=False)
 
     def value(self, x: torch.Tensor) -> torch.Tensor:

@@ -163,6 +163,7 @@ class NumpyPolicy:
         # first-layer pre-activations.
         heads = [(_linear(h[0]), _linear(h[2])) for h in net.predictor.heads]
         self.actor = [_linear(net.actor[i]) for i in (0, 2, 4)]
+        self.tanh_mean = cfg.actor_mean == "tanh"
         self.critic = [_linear(net.critic[i]) for i in (0, 2, 4)]
         first = [w[:d] for (w, _), _ in heads] + [self.actor[0][0][:d], self.critic[0][0][:d]]
         feat_w = np.concatenate(first, axis=1)
@@ -252,7 +253,9 @@ class NumpyPolicy:
         a_end = self.split[3]
         z = np.tanh(features[self.split[2] : a_end] + needs @ self.actor_needs)
         (w2, b2), (w3, b3) = self.actor[1:]
-        action = np.tanh(np.tanh(z @ w2 + b2) @ w3 + b3)
+        action = np.tanh(z @ w2 + b2) @ w3 + b3
+        if self.tanh_mean:
+            action = np.tanh(action)
         if not with_value:
             return action, None
         z = np.tanh(features[a_end:] + needs @ self.critic_needs)

@@ -195,3 +195,34 @@ def test_cli_sweep(local, tmp_path, capsys, monkeypatch):
     args = ["sweep", str(spec), "--out", str(tmp_path / "o"), "--backend", "ray", "--quiet"]
     assert main(args) == 2
     assert 'pip install -e ".[ray]"' in capsys.readouterr().err
+
+
+def test_sigint_to_the_process_group_starts_no_queued_run(tmp_path):
+    """Ctrl-C (or ``kill -INT -- -PGID``) stops the running runs after their update and
+    starts none of the queued ones, though the pool had already handed them out."""
+    import os
+    import signal
+    import subprocess
+    import time
+
+    spec = SweepSpec(
+        name="stop",
+        base={**TINY, "total_env_steps": 400 * UPDATE, "select_every": 0},
+        grid={"team_agent.needs_mode": ["all", "own", "others", "none"]},
+        seeds=(3,),
+    )
+    path = tmp_path / "spec.yaml"
+    save_yaml(spec, path)
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "needsrl.cli.main", "sweep", str(path), "--out", str(out)]
+    proc = subprocess.Popen([*cmd, "--workers", "2", "--quiet"], start_new_session=True)
+    first = [out / n for n in ("needs_mode=all-s3", "needs_mode=own-s3")]
+    deadline = time.monotonic() + 240
+    while not all((d / "metrics.jsonl").is_file() for d in first):  # both inside Trainer.run
+        assert proc.poll() is None and time.monotonic() < deadline
+        time.sleep(0.5)
+    os.killpg(proc.pid, signal.SIGINT)
+    assert proc.wait(timeout=240) != 0
+    assert all((d / "checkpoint.pt").is_file() for d in first)  # saved after their update
+    assert not (out / "needs_mode=others-s3").exists()
+    assert not (out / "needs_mode=none-s3").exists()

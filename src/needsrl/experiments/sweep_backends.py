@@ -74,10 +74,31 @@ def run_jobs(jobs: list[Job], backend: str, workers: int, report: Report) -> Non
         run_local(jobs, workers, report)
 
 
-def _ignore_sigint() -> None:
+_STOP: Any = None
+"""In a pool worker: the pool's stop event (set once any run stopped on SIGINT)."""
+
+
+def _init_worker(stop: Any) -> None:
     # A terminal's Ctrl-C reaches every worker: an idle one ignores it, a training one is
     # inside Trainer.run, whose own handler finishes the update and saves.
+    global _STOP
+    _STOP = stop
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _pool_cell(folder: str, config: TrainConfig, resume: bool) -> dict[str, Any] | None:
+    """:func:`run_cell` in a pool worker; None (not started) once the pool is stopping.
+
+    A process pool hands a worker its next job before the parent hears that a run
+    stopped, and such a job cannot be cancelled: without the event, a sweep stopped by
+    SIGINT to its process group went on with the runs queued next.
+    """
+    if _STOP is not None and _STOP.is_set():
+        return None
+    result = run_cell(folder, config, resume)
+    if not result["finished"] and _STOP is not None:
+        _STOP.set()  # this run stopped on SIGINT: no worker starts another
+    return result
 
 
 def run_local(jobs: list[Job], workers: int, report: Report) -> None:
@@ -102,16 +123,22 @@ def run_local(jobs: list[Job], workers: int, report: Report) -> None:
         err = future.exception()
         report(job, None if err else future.result(), err)
 
-    with ProcessPoolExecutor(workers, mp_context=context, initializer=_ignore_sigint) as pool:
-        futures = {pool.submit(run_cell, str(j.folder), j.config, j.resume): j for j in jobs}
+    stop = context.Event()
+    pool = ProcessPoolExecutor(
+        workers, mp_context=context, initializer=_init_worker, initargs=(stop,)
+    )
+    with pool:
+        futures = {pool.submit(_pool_cell, str(j.folder), j.config, j.resume): j for j in jobs}
         try:
             for future in as_completed(futures):
                 collect(future, futures[future])
-                if not future.exception() and not future.result()["finished"]:
+                result = None if future.exception() else future.result()
+                if not future.exception() and (result is None or not result["finished"]):
                     # A worker's run stopped on SIGINT (a terminal's Ctrl-C, or a signal
                     # sent to the workers): the sweep stops too, as with one worker.
                     raise KeyboardInterrupt
         except KeyboardInterrupt:
+            stop.set()  # a job already handed to a worker returns without training
             for future in futures:
                 future.cancel()  # queued runs never start
             pool.shutdown(wait=True)  # running ones save after their current update

@@ -16,7 +16,7 @@ def test_the_terms_add_up_to_the_targets_return_and_the_team_term_to_the_teams()
     config = EnvConfig(max_steps=12, n_obstacles=9)
     env = VectorTrackingEnv(config, 2, target_policy="evasive", autoreset=False)
     terms = episode_terms(env, ScriptedTeam("greedy_pursuit"), 3)  # two batches, the last cut
-    assert terms.shape == (3, 6)
+    assert terms.shape == (3, 8)
     target, team = np.zeros(env.num_envs), np.zeros(env.num_envs)
     per_episode: list[tuple[float, float]] = []
 
@@ -38,5 +38,18 @@ def test_the_terms_add_up_to_the_targets_return_and_the_team_term_to_the_teams()
     np.testing.assert_allclose(-terms[:, 0], expected[:, 1], atol=1e-9)
     np.testing.assert_allclose(-terms[:, 0], np.sum([log.returns[a] for a in TEAM], 0))
     assert np.any(terms[:, 1:4] != 0)
-    assert np.all((terms[:, 4:] >= 0) & (terms[:, 4:] <= 1))  # fractions of the steps
+    assert np.all((terms[:, 4:7] >= 0) & (terms[:, 4:7] <= 1))  # fractions of the steps
     assert np.all(terms[:, 5] <= terms[:, 4])  # beside the UGV is near a hazard
+
+
+def test_a_constant_target_has_no_action_spread_and_sits_at_the_boxs_edge():
+    env = VectorTrackingEnv(
+        EnvConfig(max_steps=12, n_obstacles=9),
+        2,
+        target_policy=lambda s, a: np.ones(2),
+        autoreset=False,
+    )
+    terms = episode_terms(env, ScriptedTeam("greedy_pursuit"), 2)
+    env.close()
+    np.testing.assert_allclose(terms[:, 6], 1.0)
+    np.testing.assert_allclose(terms[:, 7], 0.0, atol=1e-12)

@@ -19,25 +19,30 @@ from needsrl.env.vector import VectorTrackingEnv
 from needsrl.experiments.episodes import JointActor, NetworkActor, ScriptedTeam, play_episodes
 from needsrl.experiments.evaluate import EVAL_SEED, load_agents, load_run
 from needsrl.experiments.stats import mean_interval
-from needsrl.world.config import TARGET, TEAM, UGV, EnvConfig
+from needsrl.world.config import ROBOTS, TARGET, TEAM, UGV, EnvConfig
 
 TERMS = ("-team return", "mu N_E (existence)", "gamma N_R (relatedness)", "epsilon N_G (growth)")
 """Eq. 7's four terms, in order."""
-SHARES = ("steps near a hazard", "steps beside the UGV")
+SHARES = ("steps near a hazard", "steps beside the UGV", "action at the box's edge")
 """Per episode, the fraction of steps with a hazard within the collision distance of the
-target (N_E < 0: walls, obstacles or robots) and with the UGV among them (the contact that
-Eq. 1 charges both robots for)."""
+target (N_E < 0: walls, obstacles or robots), with the UGV among them (the contact that
+Eq. 1 charges both robots for), and of the target's applied action components at the
+action box's edge (|a| >= 0.99: full speed on that axis)."""
+SPREAD = "action spread"
+"""Per episode, the standard deviation of the target's applied actions over its steps
+(mean over the two axes): 0 for a target that does the same thing whatever it sees."""
 SCRIPTED_TARGETS = ("evasive", "to_destination", "random_walk")
 
 
 def episode_terms(env: VectorTrackingEnv, actor, episodes: int) -> np.ndarray:
-    """``[episodes, 6]``: each episode's sum of every term of the target's Eq. 7 return
-    (:data:`TERMS`), then the step fractions of :data:`SHARES`."""
+    """``[episodes, 8]``: each episode's sum of every term of the target's Eq. 7 return
+    (:data:`TERMS`), the step fractions of :data:`SHARES`, then :data:`SPREAD`."""
     config = env.config
     weights = np.asarray(config.target.need_weights, dtype=np.float64)
     contact = config.ugv.radius + config.target.radius + config.collision_distance
     per_batch: list[np.ndarray] = []
-    totals = np.zeros((env.num_envs, 6))
+    totals = np.zeros((env.num_envs, 7))
+    actions: list[np.ndarray] = []  # the target's, [N, 2] per step of the current batch
 
     def on_step(e: VectorTrackingEnv, rewards: dict, infos: dict) -> None:
         for b in range(e.num_envs):
@@ -46,12 +51,17 @@ def episode_terms(env: VectorTrackingEnv, actor, episodes: int) -> np.ndarray:
             needs = robots[TARGET]["needs"]
             pos = e.world_state(b).positions
             beside = float(np.hypot(*(pos[UGV] - pos[TARGET])) < contact)
-            totals[b] += np.concatenate([[-team], needs * weights, [needs[0] < 0, beside]])
+            totals[b] += np.concatenate([[-team], needs * weights, [needs[0] < 0, beside, 0]])
+        applied = e.applied_actions()[:, ROBOTS.index(TARGET)]
+        totals[:, 6] += (np.abs(applied) >= 0.99).mean(-1)
+        actions.append(applied)
         steps[0] += 1
         if steps[0] == config.max_steps:  # a batch ends: keep its episodes, start afresh
             totals[:, 4:] /= config.max_steps
-            per_batch.append(totals.copy())
+            spread = np.stack(actions).std(0).mean(-1)  # [N]
+            per_batch.append(np.concatenate([totals, spread[:, None]], 1))
             totals[:] = 0.0
+            actions.clear()
             steps[0] = 0
 
     steps = [0]
@@ -61,7 +71,7 @@ def episode_terms(env: VectorTrackingEnv, actor, episodes: int) -> np.ndarray:
 
 def _row(name: str, terms: np.ndarray) -> str:
     cells = [mean_interval(terms[:, k], digits=1) for k in range(4)]
-    cells += [mean_interval(terms[:, k], digits=2) for k in (4, 5)]
+    cells += [mean_interval(terms[:, k], digits=2) for k in (4, 5, 6, 7)]
     total = mean_interval(terms[:, :4].sum(1), digits=1)
     return f"| {name} | {total} | " + " | ".join(cells) + " |"
 
@@ -79,8 +89,8 @@ def run_target_terms(
         f"{EVAL_SEED:,}), mean actions; per episode, the sum of each term of the target's "
         "Eq. 7 return; mean [95% bootstrap interval over episodes].",
         "",
-        "| target | Eq. 7 return | " + " | ".join(TERMS + SHARES) + " |",
-        "|---|---:|" + "---:|" * len(TERMS + SHARES),
+        "| target | Eq. 7 return | " + " | ".join((*TERMS, *SHARES, SPREAD)) + " |",
+        "|---|---:|" + "---:|" * (len(TERMS) + len(SHARES) + 1),
     ]
     worlds = min(num_envs, episodes)
     for name in SCRIPTED_TARGETS:

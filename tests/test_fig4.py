@@ -106,3 +106,27 @@ def test_reproduce_fig4_quick_writes_figures_and_claims_and_resumes(tmp_path, mo
     assert (
         main([*fig3, "--sweep", str(out), "--runs", str(out / "runs" / "needs_mode=all-s0")]) == 2
     )
+
+
+def test_fig4_overrides_join_every_run_and_may_not_touch_the_variants(tmp_path, capsys):
+    spec = fig4.fig4_spec(2000, 2, overrides={"target_agent.actor_mean": "linear"})
+    assert spec.base["target_agent.actor_mean"] == "linear"
+    from needsrl.experiments.sweep import plan
+
+    assert {r.config.target_agent.actor_mean for r in plan(spec)} == {"linear"}
+    with pytest.raises(fig4.InputError, match="team_agent.needs_mode: set by reproduce fig4"):
+        fig4.fig4_spec(2000, 2, overrides={"team_agent.needs_mode": "none"})
+    with pytest.raises(fig4.InputError, match="target_agent.actor_mean"):
+        plan(fig4.fig4_spec(2000, 2, overrides={"target_agent.actor_mean": "cubic"}))
+    args = [
+        "reproduce",
+        "fig3",
+        "--out",
+        str(tmp_path),
+        "--sweep",
+        str(tmp_path),
+        "--set",
+        "gamma=0.5",
+    ]
+    assert main(args) == 2
+    assert "only with fig4" in capsys.readouterr().err

@@ -23,9 +23,18 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
+    if args.overrides and args.figure != "fig4":
+        raise InputError(
+            f"reproduce {args.figure}: got config overrides {args.overrides}; allowed: "
+            "only with fig4 (fig3 reads the fig4 runs' own configs)"
+            if args.figure == "fig3"
+            else f"reproduce {args.figure}: got config overrides {args.overrides}; allowed: "
+            "only with fig4 (the baselines' settings are fixed, for a fair comparison)"
+        )
     if args.figure == "baselines":
         return cmd_baselines(args)
     if args.figure == "fig4":
+        from needsrl.configs import parse_cli_overrides
         from needsrl.experiments.fig4 import QUICK_ENV_STEPS, run_fig4
 
         steps = args.env_steps or (QUICK_ENV_STEPS if args.quick else None)
@@ -38,6 +47,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
             backend=args.backend,
             quick=args.quick,
             progress=not args.quiet,
+            overrides=parse_cli_overrides(args.overrides),
             **({"env_steps": steps} if steps else {}),
         )
         print((args.out / "claims.md").read_text())
@@ -136,6 +146,14 @@ def add_experiment_commands(sub: Any) -> None:
         "needsrl against BenchMARL's IPPO and MAPPO",
     )
     r.add_argument("figure", choices=["fig3", "fig4", "baselines"])
+    r.add_argument(
+        "--set",
+        dest="overrides",
+        nargs="+",
+        default=[],
+        metavar="key=value",
+        help="fig4: config fields for every run (e.g. --set target_agent.actor_mean=linear)",
+    )
     r.add_argument(
         "--out",
         type=Path,

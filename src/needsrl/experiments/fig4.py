@@ -68,13 +68,24 @@ QUICK_ENV_STEPS = 4 * 40 * 2
 """``--quick``'s env-steps per run: two updates."""
 
 
-def fig4_spec(env_steps: int, seeds: int, scenario: str = "paper", quick: bool = False):
-    """The sweep of Fig. 4: every variant x ``seeds`` seeds (0 to seeds - 1)."""
+def fig4_spec(
+    env_steps: int,
+    seeds: int,
+    scenario: str = "paper",
+    quick: bool = False,
+    overrides: dict[str, Any] | None = None,
+):
+    """The sweep of Fig. 4: every variant x ``seeds`` seeds (0 to seeds - 1); ``overrides``
+    (config fields, the same for every run) join its base, where the sweep checks them."""
     if not isinstance(seeds, int) or seeds < 2:
         raise InputError(f"--seeds: got {seeds!r}; allowed: an integer >= 2 (intervals need 2)")
     base: dict[str, Any] = {"total_env_steps": env_steps, "env.scenario": scenario}
     if quick:
         base.update(QUICK)
+    for key, value in (overrides or {}).items():
+        if key in base or key == GRID_FIELD:
+            raise InputError(f"{key}: set by reproduce fig4 itself; allowed: other config fields")
+        base[key] = value
     return SweepSpec(
         name="fig4", base=base, grid={GRID_FIELD: list(VARIANTS)}, seeds=tuple(range(seeds))
     )
@@ -221,11 +232,13 @@ def run_fig4(
     backend: str = "local",
     quick: bool = False,
     progress: bool = True,
+    overrides: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Train (or resume) the sweep in ``OUT/runs``, then write the figures and the claims
-    into ``OUT``; returns the numbers of ``fig4.json``."""
+    into ``OUT``; returns the numbers of ``fig4.json``. ``overrides``: config fields for
+    every run (e.g. ``{"target_agent.actor_mean": "linear"}``)."""
     out = Path(out)
-    spec = fig4_spec(env_steps, seeds, scenario, quick)
+    spec = fig4_spec(env_steps, seeds, scenario, quick, overrides)
     run_sweep(spec, out / "runs", workers=workers, backend=backend, progress=progress)
     runs = {v: [] for v in VARIANTS}
     for r in plan(spec):

@@ -57,6 +57,7 @@ from needsrl.configs import InputError, check, to_dict, write_text_atomic
 from needsrl.env.vector import VectorTrackingEnv
 from needsrl.experiments.episodes import JointActor, ScriptedTeam, one_torch_thread, play_episodes
 from needsrl.experiments.evaluate import EVAL_SEED, evaluate_run, load_run
+from needsrl.experiments.fig4 import QUICK as FIG4_QUICK
 from needsrl.experiments.fig4 import read_curves
 from needsrl.experiments.sweep import SweepSpec, check_spec_file, plan, run_sweep
 from needsrl.world.config import TARGET
@@ -86,16 +87,7 @@ BENCHMARL_BATCH: dict[str, Any] = {
     "algorithm_overrides": {"lmbda": 0.95},
 }
 """BenchMARL's settings matched to needsrl's TrainConfig defaults (see the module doc)."""
-QUICK_NEEDSRL = {
-    "num_envs": 2,
-    "rollout_steps": 20,
-    "seq_len": 10,
-    "minibatches": 2,
-    "epochs": 1,
-    "select_episodes": 2,
-    "env.max_steps": 20,
-    "env.n_obstacles": 9,
-}
+QUICK_NEEDSRL = {**FIG4_QUICK, "num_envs": 2, "rollout_steps": 20}
 QUICK_ENV = {"max_steps": 20, "n_obstacles": 9}
 QUICK_BATCH: dict[str, Any] = {
     "frames_per_batch": 40,

@@ -122,6 +122,8 @@ def test_needs_labels_come_from_the_infos_of_each_step():
 def test_ppo_config_refuses_bad_settings_by_name():
     with pytest.raises(InputError, match="max_seq_len"):
         ppo_config(TINY, max_seq_len=0)
+    with pytest.raises(InputError, match="needs_coef"):
+        ppo_config(TINY, needs_coef=float("nan"))
     env = needsrl.make_env(TINY)
     with pytest.raises(InputError, match="needs_mode"):
         NeedsRLModule(

@@ -213,6 +213,8 @@ def ppo_config(
     env = env or EnvConfig()
     if not isinstance(max_seq_len, int) or max_seq_len < 1:
         raise InputError(f"max_seq_len: got {max_seq_len!r}; allowed: an integer >= 1")
+    if not isinstance(needs_coef, (int, float)) or not 0 <= needs_coef < float("inf"):
+        raise InputError(f"needs_coef: got {needs_coef!r}; allowed: a finite number >= 0")
     env_overrides = to_dict(env)
     if target_policy is not None:
         env_overrides["target_policy"] = target_policy

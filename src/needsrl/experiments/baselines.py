@@ -59,7 +59,13 @@ from needsrl.experiments.episodes import JointActor, ScriptedTeam, one_torch_thr
 from needsrl.experiments.evaluate import EVAL_SEED, evaluate_run, load_run
 from needsrl.experiments.fig4 import QUICK as FIG4_QUICK
 from needsrl.experiments.fig4 import read_curves
-from needsrl.experiments.sweep import SweepSpec, check_spec_file, plan, run_sweep
+from needsrl.experiments.sweep import (
+    SweepSpec,
+    check_spec_file,
+    plan,
+    raise_failures,
+    run_sweep,
+)
 from needsrl.world.config import TARGET
 
 METHODS = ("needsrl", "ippo", "mappo")
@@ -307,12 +313,7 @@ def run_jobs(jobs: list[Job], workers: int, progress: bool = True) -> dict[str, 
                 for future in futures:
                     future.cancel()  # queued jobs never start; needsrl's running ones save
                 raise
-    bugs = [e for e in errors.values() if not isinstance(e, InputError)]
-    if bugs:
-        raise bugs[0]
-    if errors:
-        failed = "; ".join(f"{label}: {err}" for label, err in errors.items())
-        raise InputError(f"{len(errors)} of {len(jobs)} jobs failed: {failed}")
+    raise_failures(errors, len(jobs), "jobs")
     return results
 
 

@@ -120,12 +120,7 @@ def markdown(setting: dict[str, Any], summary: dict, final: dict, runs: dict) ->
             "| method | success rate | tracked fraction | team return | success per seed |",
             "|---|---:|---:|---:|---|",
         ]
-        for m in METHODS:
-            s = summary[name][m]
-            lines.append(
-                f"| {LABELS[m]} | {_fmt(s['success_rate'])} | {_fmt(s['tracked_fraction'])} | "
-                f"{_fmt(s['team_return'], 1)} | {_seeds(s['success_rate'])} |"
-            )
+        lines += _method_rows(summary[name], "team_return")
         lines += ["", "Success: " + verdict({m: summary[name][m]["success_rate"] for m in METHODS})]
     lines += [
         "",
@@ -137,12 +132,7 @@ def markdown(setting: dict[str, Any], summary: dict, final: dict, runs: dict) ->
         "| method | team's success rate | tracked fraction | target return | success per seed |",
         "|---|---:|---:|---:|---|",
     ]
-    for m in METHODS:
-        s = summary[TEAM][m]
-        lines.append(
-            f"| {LABELS[m]} | {_fmt(s['success_rate'])} | {_fmt(s['tracked_fraction'])} | "
-            f"{_fmt(s['target_return'], 1)} | {_seeds(s['success_rate'])} |"
-        )
+    lines += _method_rows(summary[TEAM], "target_return")
     stats = {m: summary[TEAM][m]["success_rate"] for m in METHODS}
     lines += ["", "Evasion (the team's success, lower is better): " + verdict(stats, False)]
     lines += [
@@ -225,3 +215,15 @@ def write_report(
     write_text_atomic(out / "baselines.json", json.dumps(result, indent=1))
     write_text_atomic(out / "baselines.md", markdown(setting, summary, final, runs))
     return result
+
+
+def _method_rows(cells: dict[str, dict[str, Any]], returns: str) -> list[str]:
+    """One table row per method: success, tracked fraction, the ``returns`` column, seeds."""
+    rows = []
+    for m in METHODS:
+        c = cells[m]
+        rows.append(
+            f"| {LABELS[m]} | {_fmt(c['success_rate'])} | {_fmt(c['tracked_fraction'])} | "
+            f"{_fmt(c[returns], 1)} | {_seeds(c['success_rate'])} |"
+        )
+    return rows

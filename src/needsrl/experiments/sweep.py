@@ -357,10 +357,16 @@ def run_sweep(
         bar.close()
     rows = summary_rows(out, spec, runs, bar, errors)
     write_summary(summary, rows)
+    raise_failures(errors, len(runs), "runs")
+    return rows
+
+
+def raise_failures(errors: dict[str, BaseException], total: int, what: str) -> None:
+    """After every job ran: re-raise the first bug (keeping its traceback), else one
+    :class:`InputError` naming each job refused for bad input."""
     bugs = [e for e in errors.values() if not isinstance(e, InputError)]
     if bugs:
         raise bugs[0]
     if errors:
         failed = "; ".join(f"{name}: {err}" for name, err in errors.items())
-        raise InputError(f"{len(errors)} of {len(runs)} runs failed: {failed}")
-    return rows
+        raise InputError(f"{len(errors)} of {total} {what} failed: {failed}")

@@ -6,6 +6,8 @@ from __future__ import annotations
 import json
 import math
 import operator
+import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -214,6 +216,34 @@ def test_jobs_run_side_by_side_and_failures_are_named():
         baselines.run_jobs(bad, workers=1, progress=False)
     with pytest.raises(ValueError, match="math domain error"):
         baselines.run_jobs([*bad, ("bug", math.sqrt, (-1.0,))], workers=1, progress=False)
+
+
+def _stopped_by_ctrl_c(started: Path) -> None:
+    started.touch()
+    raise KeyboardInterrupt  # what a pool job does when Ctrl-C reaches it
+
+
+def _running_past(started: Path) -> None:
+    deadline = time.monotonic() + 120
+    while not started.exists():  # the other worker may still be importing this module
+        assert time.monotonic() < deadline
+        time.sleep(0.05)
+    time.sleep(0.5)  # the other job has stopped: the pool hands this worker its next job
+
+
+def test_ctrl_c_in_one_job_starts_no_queued_job(tmp_path):
+    """The pool hands a worker its next job before the parent hears of the Ctrl-C; that
+    job must not start (it did before the pool's stop event)."""
+    started = tmp_path / "started"
+    late = [tmp_path / "late1", tmp_path / "late2"]
+    jobs = [
+        ("stopped", _stopped_by_ctrl_c, (started,)),
+        ("running", _running_past, (started,)),
+        *[(p.name, Path.touch, (p,)) for p in late],
+    ]
+    with pytest.raises(KeyboardInterrupt):
+        baselines.run_jobs(jobs, workers=2, progress=False)
+    assert [p.name for p in late if p.exists()] == []
 
 
 def test_reproduce_baselines_quick_writes_the_report_and_resumes(tmp_path, monkeypatch):

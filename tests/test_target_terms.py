@@ -16,7 +16,7 @@ def test_the_terms_add_up_to_the_targets_return_and_the_team_term_to_the_teams()
     config = EnvConfig(max_steps=12, n_obstacles=9)
     env = VectorTrackingEnv(config, 2, target_policy="evasive", autoreset=False)
     terms = episode_terms(env, ScriptedTeam("greedy_pursuit"), 3)  # two batches, the last cut
-    assert terms.shape == (3, 8)
+    assert terms.shape == (3, 9)
     target, team = np.zeros(env.num_envs), np.zeros(env.num_envs)
     per_episode: list[tuple[float, float]] = []
 
@@ -53,3 +53,16 @@ def test_a_constant_target_has_no_action_spread_and_sits_at_the_boxs_edge():
     env.close()
     np.testing.assert_allclose(terms[:, 6], 1.0)
     np.testing.assert_allclose(terms[:, 7], 0.0, atol=1e-12)
+    np.testing.assert_allclose(terms[:, 8], 0.0, atol=1e-12)  # tanh's slope at +-1
+
+
+def test_the_tanh_slope_is_one_minus_the_squared_mean_action():
+    env = VectorTrackingEnv(
+        EnvConfig(max_steps=12, n_obstacles=9),
+        2,
+        target_policy=lambda s, a: np.array([0.5, 0.0]),
+        autoreset=False,
+    )
+    terms = episode_terms(env, ScriptedTeam("greedy_pursuit"), 2)
+    env.close()
+    np.testing.assert_allclose(terms[:, 8], (0.75 + 1.0) / 2)

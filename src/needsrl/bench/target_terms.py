@@ -31,12 +31,18 @@ action box's edge (|a| >= 0.99: full speed on that axis)."""
 SPREAD = "action spread"
 """Per episode, the standard deviation of the target's applied actions over its steps
 (mean over the two axes): 0 for a target that does the same thing whatever it sees."""
+SLOPE = "tanh slope at the mean"
+"""Per episode, the mean over steps and axes of ``1 - a**2`` for the applied mean action
+``a``: for a network whose mean is ``tanh(z)`` this is ``dtanh/dz``, the share of the
+gradient that reaches the mean (1 at the centre, ~0 when saturated); shown for such
+networks only."""
 SCRIPTED_TARGETS = ("evasive", "to_destination", "random_walk")
 
 
 def episode_terms(env: VectorTrackingEnv, actor, episodes: int) -> np.ndarray:
-    """``[episodes, 8]``: each episode's sum of every term of the target's Eq. 7 return
-    (:data:`TERMS`), the step fractions of :data:`SHARES`, then :data:`SPREAD`."""
+    """``[episodes, 9]``: each episode's sum of every term of the target's Eq. 7 return
+    (:data:`TERMS`), the step fractions of :data:`SHARES`, :data:`SPREAD`, then
+    :data:`SLOPE` (meaningful for mean actions of a tanh-mean network only)."""
     config = env.config
     weights = np.asarray(config.target.need_weights, dtype=np.float64)
     contact = config.ugv.radius + config.target.radius + config.collision_distance
@@ -59,7 +65,8 @@ def episode_terms(env: VectorTrackingEnv, actor, episodes: int) -> np.ndarray:
         if steps[0] == config.max_steps:  # a batch ends: keep its episodes, start afresh
             totals[:, 4:] /= config.max_steps
             spread = np.stack(actions).std(0).mean(-1)  # [N]
-            per_batch.append(np.concatenate([totals, spread[:, None]], 1))
+            slope = (1.0 - np.stack(actions) ** 2).mean((0, 2))  # [N]
+            per_batch.append(np.concatenate([totals, spread[:, None], slope[:, None]], 1))
             totals[:] = 0.0
             actions.clear()
             steps[0] = 0
@@ -69,9 +76,10 @@ def episode_terms(env: VectorTrackingEnv, actor, episodes: int) -> np.ndarray:
     return np.concatenate(per_batch)[:episodes]
 
 
-def _row(name: str, terms: np.ndarray) -> str:
+def _row(name: str, terms: np.ndarray, tanh_mean: bool = False) -> str:
     cells = [mean_interval(terms[:, k], digits=1) for k in range(4)]
     cells += [mean_interval(terms[:, k], digits=2) for k in (4, 5, 6, 7)]
+    cells.append(mean_interval(terms[:, 8], digits=2) if tanh_mean else "–")
     total = mean_interval(terms[:, :4].sum(1), digits=1)
     return f"| {name} | {total} | " + " | ".join(cells) + " |"
 
@@ -89,8 +97,8 @@ def run_target_terms(
         f"{EVAL_SEED:,}), mean actions; per episode, the sum of each term of the target's "
         "Eq. 7 return; mean [95% bootstrap interval over episodes].",
         "",
-        "| target | Eq. 7 return | " + " | ".join((*TERMS, *SHARES, SPREAD)) + " |",
-        "|---|---:|" + "---:|" * (len(TERMS) + len(SHARES) + 1),
+        "| target | Eq. 7 return | " + " | ".join((*TERMS, *SHARES, SPREAD, SLOPE)) + " |",
+        "|---|---:|" + "---:|" * (len(TERMS) + len(SHARES) + 2),
     ]
     worlds = min(num_envs, episodes)
     for name in SCRIPTED_TARGETS:
@@ -110,5 +118,6 @@ def run_target_terms(
         finally:
             env.close()
         steps = ckpt["counters"]["env_steps"]
-        lines.append(_row(f"{Path(run).name} ({steps:,} env-steps)", terms))
+        tanh_mean = cfg.target_agent.actor_mean == "tanh"
+        lines.append(_row(f"{Path(run).name} ({steps:,} env-steps)", terms, tanh_mean))
     return "\n".join(lines)

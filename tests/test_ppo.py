@@ -49,7 +49,7 @@ def test_first_minibatch_ratio_is_one(tmp_path, sparring):
         seqs = to_sequences(buf, trainer.cfg.seq_len)
         assert seqs.starts.sum() > 0, "the test needs an episode start inside the rollout"
         with torch.no_grad():
-            log_prob, _, value, _ = forward_sequences(trainer.agents.networks[a], seqs)
+            log_prob, _, value, *_ = forward_sequences(trainer.agents.networks[a], seqs)
         ratio = (log_prob - seqs.log_probs).exp()
         assert (ratio - 1).abs().max() < 1e-5, (a, (ratio - 1).abs().max())
         # Sequence c * N + n replays world n from step c * L.
@@ -149,6 +149,21 @@ def _metrics(run_dir) -> list[dict]:
         }
         for r in rows
     ]
+
+
+@pytest.mark.parametrize("actor_mean", ["tanh", "linear"])
+def test_a_mean_pushed_to_the_box_edge_is_logged(tmp_path, actor_mean):
+    """``losses/ROBOT/mean_at_edge``: ~0 at the initialisation, 1 for a mean driven to a
+    corner of the action box (the collapse BENCHMARKS' issue 9 section describes)."""
+    cfg = small(target_agent=AgentConfig(actor_mean=actor_mean))  # two updates
+    t = Trainer(cfg, tmp_path)
+    with torch.no_grad():
+        t.agents.networks["target_0"].actor[-1].bias.copy_(torch.tensor([8.0, -8.0]))
+    t.run(progress=False)
+    t.close()
+    row = json.loads((tmp_path / "metrics.jsonl").read_text().splitlines()[-1])
+    assert row["losses/target_0/mean_at_edge"] == 1.0
+    assert row["losses/uav_0/mean_at_edge"] < 0.05
 
 
 def test_same_seed_gives_identical_metrics(tmp_path):

@@ -68,8 +68,9 @@ def to_sequences(data: RobotRollout, seq_len: int) -> Sequences:
 
 def forward_sequences(
     net: RobotNetwork, seq: Sequences
-) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
-    """Replay sequences: log-probs, entropies, values ``[L, B]`` and aligned needs ``[L, B, 3]``.
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Replay sequences: log-probs, entropies, values ``[L, B]``, aligned needs ``[L, B, 3]``
+    and the policy's mean action ``[L, B, 2]``.
 
     The same ``encode`` / ``decide`` pair as the rollout's, with the teammate's prediction
     the robot received at each step (stored in the rollout) in place of the live exchange.
@@ -91,7 +92,8 @@ def forward_sequences(
     actions = seq.actions.reshape(length * b, 2)
     log_prob = dist.log_prob(actions).sum(-1).reshape(length, b)
     entropy = dist.entropy().sum(-1).reshape(length, b)
-    return log_prob, entropy, value.reshape(length, b), aligned.reshape(length, b, 3)
+    mean = dist.mean.reshape(length, b, 2)
+    return log_prob, entropy, value.reshape(length, b), aligned.reshape(length, b, 3), mean
 
 
 def sequence_orders(
@@ -126,7 +128,7 @@ def ppo_update(
     for epoch, order in enumerate(orders):
         for m in range(cfg.minibatches):
             mb = seqs.select(order[m * size : (m + 1) * size])
-            log_prob, entropy, value, aligned = forward_sequences(net, mb)
+            log_prob, entropy, value, aligned, mean = forward_sequences(net, mb)
             log_ratio = log_prob - mb.log_probs
             ratio = log_ratio.exp()
             adv = mb.advantages
@@ -157,6 +159,9 @@ def ppo_update(
                     "losses/approx_kl": ((ratio - 1) - log_ratio).mean().item(),
                     "losses/clipfrac": ((ratio - 1).abs() > cfg.clip_eps).float().mean().item(),
                     "losses/grad_norm": float(grad_norm),
+                    # A mean at the action box's edge is full speed whatever the robot sees;
+                    # a tanh mean there passes ~no gradient and stays (BENCHMARKS, issue 9).
+                    "losses/mean_at_edge": (mean.abs() >= 0.99).float().mean().item(),
                 }
                 if train_needs and epoch == 0:  # each sample once, before it is fit on
                     mae += (aligned - mb.labels).abs().mean().item()

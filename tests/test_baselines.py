@@ -246,10 +246,13 @@ def test_ctrl_c_in_one_job_starts_no_queued_job(tmp_path):
     assert [p.name for p in late if p.exists()] == []
 
 
-def test_reproduce_baselines_quick_writes_the_report_and_resumes(tmp_path, monkeypatch):
+def test_reproduce_baselines_quick_writes_the_report_and_resumes(tmp_path, monkeypatch, capfd):
     out = tmp_path / "baselines"
     args = ["reproduce", "baselines", "--out", str(out), "--quick", "--seeds", "2"]
     assert main([*args, "--workers", "1", "--quiet"]) == 0
+    console = capfd.readouterr()
+    assert "it/s" not in console.out + console.err  # BenchMARL's progress bar: in its log
+    assert "it/s" in (out / "benchmarl" / "ippo-s0" / baselines.LOG_FILE).read_text()
     for name in ("baselines.md", "baselines.json", "curves.png"):
         assert (out / name).stat().st_size > 0, name
     result = json.loads((out / "baselines.json").read_text())

@@ -42,6 +42,7 @@ processes, one torch thread each; each run's evaluations are cached in its folde
 
 from __future__ import annotations
 
+import contextlib
 import json
 import multiprocessing
 import shutil
@@ -111,6 +112,8 @@ QUICK_ENV_STEPS = 2 * 20 * 2
 QUICK_EPISODES = 2
 POLICY_FILE = "policies.pt"
 EVAL_FILE = "baselines_eval.json"
+LOG_FILE = "benchmarl.log"
+"""A BenchMARL run's own console output (its progress bar, TorchRL's messages), kept in its folder."""
 Job = tuple[str, Callable[..., Any], tuple]
 """``(label, function, arguments)``: a training or evaluation job of the pool."""
 
@@ -157,7 +160,8 @@ def benchmarl_finished(folder: Path, settings: dict) -> bool:
 
 def train_benchmarl(folder: str, settings: dict) -> dict[str, Any]:
     """Train one BenchMARL run from scratch in ``folder`` (removed first) and save its
-    policies there; a pool job."""
+    policies there; a pool job. BenchMARL's own output (its progress bar, TorchRL's
+    messages) goes to ``folder/LOG_FILE``, not to the comparison's console."""
     from needsrl.interop.benchmarl_eval import save_policies
     from needsrl.interop.benchmarl_task import make_experiment
 
@@ -166,10 +170,15 @@ def train_benchmarl(folder: str, settings: dict) -> dict[str, Any]:
     path.mkdir(parents=True)
     previous = signal.signal(signal.SIGINT, signal.default_int_handler)  # Ctrl-C stops it
     try:
-        start = time.time()
-        experiment = make_experiment(**settings, folder=path)
-        experiment.run()
-        seconds = time.time() - start
+        with (
+            open(path / LOG_FILE, "w") as log,
+            contextlib.redirect_stdout(log),
+            contextlib.redirect_stderr(log),
+        ):
+            start = time.time()
+            experiment = make_experiment(**settings, folder=path)
+            experiment.run()
+            seconds = time.time() - start
     finally:
         signal.signal(signal.SIGINT, previous)
     meta = {"train_seconds": seconds, "run_id": uuid.uuid4().hex}

@@ -178,16 +178,20 @@ def test_bad_saved_policies_and_groups_are_refused_by_name(trained, tmp_path):
         BenchmarlActor(exp, ["dog"])
     with pytest.raises(InputError, match="groups: target plays target_0, which this env"):
         _play(BenchmarlActor(exp, ["target"]), target_policy="evasive")
-    # A comparison folder made with other settings is refused; another budget retrains.
+    # A comparison folder made with other settings is refused, naming old and new values;
+    # a raised budget retrains, a lowered one is refused.
     settings = baselines.benchmarl_settings("ippo", 0, SETTINGS["env_steps"])
     saved = {**settings, "n_envs": 2}
     folder = tmp_path / "run"
     folder.mkdir()
     save_policies(exp, folder / baselines.POLICY_FILE, {**saved, "env": SETTINGS["env"]})
-    with pytest.raises(InputError, match="trained with other settings \\(env, n_envs differ"):
+    with pytest.raises(InputError, match="trained with other settings \\(env: .*; n_envs: 2 -> 32"):
         baselines.benchmarl_finished(folder, settings)
     save_policies(exp, folder / baselines.POLICY_FILE, {**settings, "env_steps": 10})
     assert not baselines.benchmarl_finished(folder, settings)
+    save_policies(exp, folder / baselines.POLICY_FILE, {**settings, "env_steps": 10**9})
+    with pytest.raises(InputError, match="--env-steps: got .* trained to 1,000,000,000"):
+        baselines.benchmarl_finished(folder, settings)
     save_policies(exp, folder / baselines.POLICY_FILE, settings)
     assert baselines.benchmarl_finished(folder, settings)
 
@@ -251,8 +255,9 @@ def test_reproduce_baselines_quick_writes_the_report_and_resumes(tmp_path, monke
     args = ["reproduce", "baselines", "--out", str(out), "--quick", "--seeds", "2"]
     assert main([*args, "--workers", "1", "--quiet"]) == 0
     console = capfd.readouterr()
-    assert "it/s" not in console.out + console.err  # BenchMARL's progress bar: in its log
-    assert "it/s" in (out / "benchmarl" / "ippo-s0" / baselines.LOG_FILE).read_text()
+    log = (out / "benchmarl" / "ippo-s0" / baselines.LOG_FILE).read_text()
+    for mark in ("it/s", "[torchrl]"):  # BenchMARL's progress bar, TorchRL's logger
+        assert mark in log and mark not in console.out + console.err, mark
     for name in ("baselines.md", "baselines.json", "curves.png"):
         assert (out / name).stat().st_size > 0, name
     result = json.loads((out / "baselines.json").read_text())
@@ -292,5 +297,8 @@ def test_reproduce_baselines_quick_writes_the_report_and_resumes(tmp_path, monke
     assert trainings == [str(out / "benchmarl" / "ippo-s1")]
     assert not (out / "benchmarl" / "ippo-s1" / "stale").exists()
     assert main([*args, "--seeds", "1"]) == 2  # intervals need two seeds
+    lower = str(baselines.QUICK_ENV_STEPS // 2)  # finished needsrl runs would count as done
+    assert main([*args, "--env-steps", lower]) == 2
+    assert "--env-steps: got 40" in capfd.readouterr().err
     assert main([*args, "--scenario", "occluded"]) == 2  # fig4's option
     assert main(args[:-3] + ["--seeds", "2"]) == 2  # not --quick: another needsrl sweep

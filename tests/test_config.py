@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import pytest
 
 from needsrl import EnvConfig, make_env
@@ -121,3 +123,22 @@ def test_non_finite_training_settings_are_refused(overrides, field):
 
     with pytest.raises(ValueError, match=f"{field}.*finite"):
         from_dict(TrainConfig, overrides)
+
+
+def test_cached_json_computes_once_and_again_when_stale_or_torn(tmp_path):
+    from needsrl.configs import cached_json
+
+    path, calls = tmp_path / "cache.json", []
+
+    def compute():
+        calls.append(1)
+        return {"score": len(calls)}
+
+    assert cached_json(path, {"episodes": 5}, compute, "record") == {"score": 1}
+    assert cached_json(path, {"episodes": 5}, compute, "record") == {"score": 1}  # kept
+    assert cached_json(path, {"episodes": 6}, compute, "record") == {"score": 2}  # stale key
+    for torn in ('{"key": {"epis', "[1, 2]", ""):  # cut by a crash, foreign, empty
+        path.write_text(torn)
+        assert cached_json(path, {"episodes": 6}, compute, "record")["score"] == len(calls)
+    assert len(calls) == 5
+    assert json.loads(path.read_text()) == {"key": {"episodes": 6}, "record": {"score": 5}}

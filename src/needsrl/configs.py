@@ -7,10 +7,13 @@ only build and rebuild them, so validation always runs on the final values.
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
+import os
 import re
 import types
 import typing
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -259,8 +262,27 @@ def write_text_atomic(path: str | Path, text: str) -> None:
     killed mid-write) never sees half a file."""
     path = Path(path)
     tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
+    with open(tmp, "w") as f:
+        f.write(text)
+        f.flush()
+        os.fsync(f.fileno())  # nor a power loss
     tmp.replace(path)
+
+
+def cached_json(path: str | Path, key: Any, compute: Callable[[], Any], field: str) -> Any:
+    """``compute()``'s value, kept in the JSON file ``path`` as ``{"key": key, field: value}``
+    and read back while ``key`` is the same; a stale, torn or foreign file is computed again
+    (a cache never holds the only copy of anything)."""
+    path = Path(path)
+    try:
+        saved = json.loads(path.read_text())
+        if saved.get("key") == key and field in saved:
+            return saved[field]
+    except (OSError, ValueError, AttributeError):  # missing, not JSON, or not an object
+        pass
+    value = compute()
+    write_text_atomic(path, json.dumps({"key": key, field: value}, indent=1))
+    return value
 
 
 def save_yaml(config: Any, path: str | Path) -> None:

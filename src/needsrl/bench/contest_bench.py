@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from needsrl.bench.env_bench import machine
-from needsrl.configs import apply_overrides, to_dict, write_text_atomic
+from needsrl.configs import apply_overrides, cached_json, to_dict
 from needsrl.experiments.evaluate import evaluate_run, evaluate_scripted, load_run
 from needsrl.experiments.stats import mean_interval
 
@@ -58,26 +58,25 @@ def contest_results(run: Path, episodes: int) -> list[dict[str, Any]]:
     cfg, ckpt = load_run(run)
     key = {"episodes": episodes, "env_steps": ckpt["counters"]["env_steps"], "version": 1}
     cache = Path(run) / "contest.json"
-    if cache.is_file():
-        saved = json.loads(cache.read_text())
-        if saved.get("key") == key:
-            return saved["rows"]
-    rows = []
-    worlds = {TRAINING: {}} | LAYOUT_FAMILIES
-    for world, overrides in worlds.items():
-        for target in TARGETS:
-            if world != TRAINING and target != "evasive":
-                continue  # the unseen families: against evasive only (the slowest to run)
-            learned = evaluate_run(run, episodes, target, env_overrides=overrides)
-            env = apply_overrides(cfg.env, overrides) if overrides else cfg.env
-            scripted = _scripted(target, episodes, env)
-            rows.append(_row(run, f"team vs {target}", world, learned, scripted))
-    if cfg.target in ("learn", "frozen"):
-        target = evaluate_run(run, episodes, team="greedy_pursuit")
-        evasive = _scripted("evasive", episodes, cfg.env)
-        rows.append(_row(run, "greedy_pursuit vs its target", TRAINING, target, evasive))
-    write_text_atomic(cache, json.dumps({"key": key, "rows": rows}, indent=1))
-    return rows
+
+    def compute() -> list[dict[str, Any]]:
+        rows = []
+        worlds = {TRAINING: {}} | LAYOUT_FAMILIES
+        for world, overrides in worlds.items():
+            for target in TARGETS:
+                if world != TRAINING and target != "evasive":
+                    continue  # the unseen families: against evasive only (the slowest to run)
+                learned = evaluate_run(run, episodes, target, env_overrides=overrides)
+                env = apply_overrides(cfg.env, overrides) if overrides else cfg.env
+                scripted = _scripted(target, episodes, env)
+                rows.append(_row(run, f"team vs {target}", world, learned, scripted))
+        if cfg.target in ("learn", "frozen"):
+            target = evaluate_run(run, episodes, team="greedy_pursuit")
+            evasive = _scripted("evasive", episodes, cfg.env)
+            rows.append(_row(run, "greedy_pursuit vs its target", TRAINING, target, evasive))
+        return rows
+
+    return cached_json(cache, key, compute, "rows")
 
 
 def _row(run: Path, match: str, world: str, learned: dict, scripted: dict) -> dict[str, Any]:

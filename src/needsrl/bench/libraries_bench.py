@@ -2,7 +2,8 @@
 BenchMARL's PPO on the same world, one after another in one run (issue 11).
 
 Each trainer learns every robot (UAV, UGV and the target) on the default world for about
-``env_steps`` env-steps after a warm-up, in this process, and is timed by the wall clock and
+``env_steps`` env-steps after a warm-up (BenchMARL's ``Experiment.run()`` is timed whole, its
+first batch included, which counts its start-up against it), in this process, and is timed by the wall clock and
 by the process's CPU time (all its threads; the trainers run in-process, so that is the
 work they did). The figures are agent-steps (robots x env-steps) per second and per
 CPU-second; their ratios to needsrl's are the comparison, measured minutes apart on one
@@ -123,26 +124,18 @@ def benchmarl_throughput(algorithm: str, env_steps: int) -> Throughput:
     import logging
     import tempfile
 
+    from needsrl.experiments.baselines import benchmarl_batch
     from needsrl.interop.benchmarl_task import make_experiment, read_scalar
 
     logging.getLogger("torchrl").setLevel(logging.WARNING)  # its INFO lines go to stdout
 
-    cfg = TrainConfig()
     with tempfile.TemporaryDirectory(prefix="needsrl-bench-benchmarl-") as folder:
         exp = make_experiment(
             algorithm,
             seed=0,
             env_steps=env_steps,
             folder=folder,
-            frames_per_batch=cfg.env_steps_per_update,
-            n_envs=cfg.num_envs,
-            experiment={
-                "on_policy_n_minibatch_iters": cfg.epochs,
-                "on_policy_minibatch_size": cfg.env_steps_per_update // cfg.minibatches,
-                "gamma": cfg.gamma,
-                "lr": cfg.actor_lr,
-            },
-            algorithm_overrides={"lmbda": cfg.gae_lambda},
+            **benchmarl_batch(TrainConfig()),
         )
 
         def work() -> int:

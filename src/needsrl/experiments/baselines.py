@@ -49,24 +49,26 @@ import shutil
 import signal
 import time
 import uuid
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
 
-from needsrl.configs import InputError, check, to_dict, write_text_atomic
+from needsrl.configs import InputError, apply_overrides, cached_json, check, load_yaml, to_dict
 from needsrl.env.vector import VectorTrackingEnv
 from needsrl.experiments.episodes import JointActor, ScriptedTeam, one_torch_thread, play_episodes
 from needsrl.experiments.evaluate import EVAL_SEED, evaluate_run, load_run
 from needsrl.experiments.fig4 import QUICK as FIG4_QUICK
 from needsrl.experiments.fig4 import read_curves
 from needsrl.experiments.sweep import (
+    SPEC_FILE,
     SweepSpec,
     check_spec_file,
     plan,
     raise_failures,
     run_sweep,
 )
+from needsrl.training.config import TrainConfig
 from needsrl.world.config import TARGET
 
 METHODS = ("needsrl", "ippo", "mappo")
@@ -82,30 +84,30 @@ EVAL_ENVS = 25
 """Worlds per evaluation batch (``evaluate_run``'s default)."""
 NEEDSRL_BASE = {"sparring_fraction": 0.0}
 """needsrl's overrides of the default TrainConfig: pure self-play, as BenchMARL's."""
-BENCHMARL_BATCH: dict[str, Any] = {
-    "frames_per_batch": 3200,
-    "n_envs": 32,
-    "experiment": {
-        "on_policy_n_minibatch_iters": 3,
-        "on_policy_minibatch_size": 800,
-        "gamma": 0.9,
-        "lr": 1e-3,
-    },
-    "algorithm_overrides": {"lmbda": 0.95},
-}
+
+
+def benchmarl_batch(cfg: TrainConfig) -> dict[str, Any]:
+    """BenchMARL's settings of ``cfg``'s batch shape: the same worlds, env-steps per update,
+    epochs, minibatch size, discount, GAE lambda and learning rate (BenchMARL has one rate;
+    needsrl's actor rate, which its encoder learns at too)."""
+    return {
+        "frames_per_batch": cfg.env_steps_per_update,
+        "n_envs": cfg.num_envs,
+        "experiment": {
+            "on_policy_n_minibatch_iters": cfg.epochs,
+            "on_policy_minibatch_size": cfg.env_steps_per_update // cfg.minibatches,
+            "gamma": cfg.gamma,
+            "lr": cfg.actor_lr,
+        },
+        "algorithm_overrides": {"lmbda": cfg.gae_lambda},
+    }
+
+
+BENCHMARL_BATCH = benchmarl_batch(TrainConfig())
 """BenchMARL's settings matched to needsrl's TrainConfig defaults (see the module doc)."""
 QUICK_NEEDSRL = {**FIG4_QUICK, "num_envs": 2, "rollout_steps": 20}
 QUICK_ENV = {"max_steps": 20, "n_obstacles": 9}
-QUICK_BATCH: dict[str, Any] = {
-    "frames_per_batch": 40,
-    "n_envs": 2,
-    "experiment": {
-        **BENCHMARL_BATCH["experiment"],
-        "on_policy_n_minibatch_iters": 1,
-        "on_policy_minibatch_size": 20,
-    },
-    "algorithm_overrides": {"lmbda": 0.95},
-}
+QUICK_BATCH = benchmarl_batch(apply_overrides(TrainConfig(), QUICK_NEEDSRL))
 """``--quick``: the same pipeline on a tiny world and budget (a test of the pipeline)."""
 QUICK_ENV_STEPS = 2 * 20 * 2
 """``--quick``'s env-steps per run: two updates of every method."""
@@ -141,8 +143,9 @@ def benchmarl_settings(method: str, seed: int, env_steps: int, quick: bool = Fal
 
 
 def benchmarl_finished(folder: Path, settings: dict) -> bool:
-    """Whether a BenchMARL run folder holds this run's saved policies; saved policies of
-    other settings (but the budget) are refused by name."""
+    """Whether a BenchMARL run folder holds this run's saved policies. Saved policies of
+    other settings are refused by name; of a lower budget, they are trained again from
+    scratch (BenchMARL does not resume); of a higher one, refused (see :func:`check_budget`)."""
     from needsrl.interop.benchmarl_eval import read_policies
 
     path = folder / POLICY_FILE
@@ -151,11 +154,41 @@ def benchmarl_finished(folder: Path, settings: dict) -> bool:
     saved = read_policies(path)["settings"]
     differ = sorted(k for k in set(saved) | set(settings) if saved.get(k) != settings.get(k))
     if [k for k in differ if k != "env_steps"]:
+        changes = "; ".join(f"{k}: {saved.get(k)!r} -> {settings.get(k)!r}" for k in differ)
         raise InputError(
-            f"{path}: trained with other settings ({', '.join(differ)} differ: "
-            f"{ {k: saved.get(k) for k in differ} }); use a new --out for another comparison"
+            f"{path}: trained with other settings ({changes}); use a new --out for another "
+            "comparison"
         )
-    return not differ  # another budget: trained again, from scratch
+    check_budget(path, saved["env_steps"], settings["env_steps"])
+    return not differ
+
+
+def check_budget(path: Path, trained: int, requested: int) -> None:
+    """Refuse a budget below the one ``path`` was trained to: needsrl's finished runs would
+    count as done past it while BenchMARL's trained again, and the comparison would set
+    unequal budgets side by side."""
+    if requested < trained:
+        raise InputError(
+            f"--env-steps: got {requested:,}; {path} was trained to {trained:,}, and a "
+            "comparison may only raise its budget: use a new --out for a lower one"
+        )
+
+
+@contextlib.contextmanager
+def _torchrl_log_to(stream: Any) -> Iterator[None]:
+    """TorchRL's logger writes to ``stream`` meanwhile: its handler holds the ``sys.stdout``
+    of TorchRL's import, which ``redirect_stdout`` does not reach."""
+    import logging
+
+    handlers = [h for h in logging.getLogger("torchrl").handlers if hasattr(h, "setStream")]
+    previous = [h.stream for h in handlers]
+    for h in handlers:
+        h.setStream(stream)
+    try:
+        yield
+    finally:
+        for h, old in zip(handlers, previous, strict=True):
+            h.setStream(old)
 
 
 def train_benchmarl(folder: str, settings: dict) -> dict[str, Any]:
@@ -166,7 +199,8 @@ def train_benchmarl(folder: str, settings: dict) -> dict[str, Any]:
     from needsrl.interop.benchmarl_task import make_experiment
 
     path = Path(folder)
-    shutil.rmtree(path, ignore_errors=True)
+    if path.exists():
+        shutil.rmtree(path)  # an unfinished run: BenchMARL cannot resume it
     path.mkdir(parents=True)
     previous = signal.signal(signal.SIGINT, signal.default_int_handler)  # Ctrl-C stops it
     try:
@@ -174,6 +208,7 @@ def train_benchmarl(folder: str, settings: dict) -> dict[str, Any]:
             open(path / LOG_FILE, "w") as log,
             contextlib.redirect_stdout(log),
             contextlib.redirect_stderr(log),
+            _torchrl_log_to(log),
         ):
             start = time.time()
             experiment = make_experiment(**settings, folder=path)
@@ -200,14 +235,7 @@ def _scores(summary: dict[str, Any]) -> dict[str, float]:
 
 
 def _cached(folder: Path, key: dict, compute: Callable[[], dict]) -> dict[str, Any]:
-    cache = folder / EVAL_FILE
-    if cache.is_file():
-        saved = json.loads(cache.read_text())
-        if saved.get("key") == key:
-            return saved["record"]
-    record = compute()
-    write_text_atomic(cache, json.dumps({"key": key, "record": record}, indent=1))
-    return record
+    return cached_json(folder / EVAL_FILE, key, compute, "record")
 
 
 def _eval_key(episodes: int, run: str) -> dict[str, Any]:
@@ -389,6 +417,10 @@ def run_baselines(
     spec = needsrl_spec(env_steps, seeds, quick)
     needsrl_runs = {r.seed: out / "needsrl" / r.name for r in plan(spec)}
     check_spec_file(out / "needsrl", spec)  # before any run trains, as every refusal here
+    saved_spec = out / "needsrl" / SPEC_FILE
+    if saved_spec.is_file():
+        trained = load_yaml(SweepSpec, saved_spec).base["total_env_steps"]
+        check_budget(saved_spec, trained, env_steps)
     settings = {
         (m, s): benchmarl_settings(m, s, env_steps, quick) for m in BENCHMARL_METHODS for s in seeds
     }

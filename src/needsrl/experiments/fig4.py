@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from needsrl.configs import InputError, write_text_atomic
+from needsrl.configs import InputError, cached_json, write_text_atomic
 from needsrl.experiments.claims import (
     claims_json,
     claims_markdown,
@@ -114,16 +114,15 @@ def evaluations(run: Path, episodes: int) -> dict[str, dict[str, Any]]:
     cache = run / "fig4_eval.json"
     steps = json.loads((run / "metrics.jsonl").read_text().splitlines()[-1])["global_step"]
     key = {"episodes": episodes, "env_steps": steps, "opponents": list(OPPONENTS)}
-    if cache.is_file():
-        saved = json.loads(cache.read_text())
-        if saved.get("key") == key:
-            return saved["results"]
-    results = {}
-    for target in OPPONENTS:
-        r = evaluate_run(run, episodes, target=target)
-        results[target] = {k: r[k] for k in ("success_rate", "tracked_fraction", "team_return")}
-    write_text_atomic(cache, json.dumps({"key": key, "results": results}, indent=1))
-    return results
+
+    def compute() -> dict[str, dict[str, Any]]:
+        results = {}
+        for target in OPPONENTS:
+            r = evaluate_run(run, episodes, target=target)
+            results[target] = {k: r[k] for k in ("success_rate", "tracked_fraction", "team_return")}
+        return results
+
+    return cached_json(cache, key, compute, "results")
 
 
 def seed_band(curves: list[tuple[np.ndarray, np.ndarray]], points: int = 40) -> tuple:

@@ -93,10 +93,14 @@ def _pool_cell(folder: str, config: TrainConfig, resume: bool) -> dict[str, Any]
     stopped, and such a job cannot be cancelled: without the event, a sweep stopped by
     SIGINT to its process group went on with the runs queued next.
     """
-    if _STOP is not None and _STOP.is_set():
+    if _STOP.is_set():
         return None
-    result = run_cell(folder, config, resume)
-    if not result["finished"] and _STOP is not None:
+    try:
+        result = run_cell(folder, config, resume)
+    except KeyboardInterrupt:  # a second SIGINT, inside an update
+        _STOP.set()
+        raise
+    if not result["finished"]:
         _STOP.set()  # this run stopped on SIGINT: no worker starts another
     return result
 
@@ -118,10 +122,15 @@ def run_local(jobs: list[Job], workers: int, report: Report) -> None:
     context = multiprocessing.get_context("spawn")  # no fork of a process holding torch
     reported: set[str] = set()
 
-    def collect(future: Future, job: Job) -> None:
+    def collect(future: Future, job: Job) -> bool:
+        """Report the job's end; True if it stopped on SIGINT or was never started."""
         reported.add(job.name)
         err = future.exception()
-        report(job, None if err else future.result(), err)
+        result = None if err else future.result()
+        if isinstance(err, KeyboardInterrupt) or (err is None and result is None):
+            return True  # neither finished nor failed: it resumes on the next call
+        report(job, result, err)
+        return err is None and not result["finished"]
 
     stop = context.Event()
     pool = ProcessPoolExecutor(
@@ -131,9 +140,7 @@ def run_local(jobs: list[Job], workers: int, report: Report) -> None:
         futures = {pool.submit(_pool_cell, str(j.folder), j.config, j.resume): j for j in jobs}
         try:
             for future in as_completed(futures):
-                collect(future, futures[future])
-                result = None if future.exception() else future.result()
-                if not future.exception() and (result is None or not result["finished"]):
+                if collect(future, futures[future]):
                     # A worker's run stopped on SIGINT (a terminal's Ctrl-C, or a signal
                     # sent to the workers): the sweep stops too, as with one worker.
                     raise KeyboardInterrupt

@@ -21,8 +21,8 @@ Design:
   target, or ``target`` beside a scripted team (``JointActor``). Each group holds one robot.
 - **Saving.** :func:`save_policies` writes one file: each group's policy ``state_dict`` and
   the :func:`~needsrl.interop.benchmarl_task.make_experiment` keyword arguments the run was
-  made with (its *settings*), through a temp file and ``os.replace`` (a reader never sees
-  half a file). :func:`load_experiment` reads it with ``torch.load(weights_only=True)`` (no
+  made with (its *settings*), through a temp file, fsync and ``os.replace`` (never
+  torn). :func:`load_experiment` reads it with ``torch.load(weights_only=True)`` (no
   pickled code), rebuilds the experiment through ``make_experiment`` with the same settings
   (but one env: the policies do not depend on the env count) and loads the weights. A
   missing file, another format or a policy of other shapes is an :class:`InputError`
@@ -31,7 +31,6 @@ Design:
 
 from __future__ import annotations
 
-import os
 import random
 import tempfile
 from collections.abc import Iterator, Mapping, Sequence
@@ -49,6 +48,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from needsrl.configs import InputError, check
 from needsrl.env.vector import VectorTrackingEnv
 from needsrl.interop.benchmarl_task import TEAM_GROUPS, make_experiment
+from needsrl.training.checkpoint import save_torch_atomic
 
 TARGET_GROUP = "target"
 """The target's group (the team's: ``TEAM_GROUPS``)."""
@@ -166,10 +166,7 @@ def save_policies(
             for g in experiment.group_map
         },
     }
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    torch.save(data, tmp)
-    os.replace(tmp, path)
+    save_torch_atomic(path, data)
 
 
 def read_policies(path: str | Path) -> dict[str, Any]:

@@ -77,8 +77,9 @@ class NeedsRLModule(TorchRLModule, ValueFunctionAPI):
 
     ``model_config``: ``agent`` (an :class:`AgentConfig` as a dict), ``team`` (bool: UAV or
     UGV) and RLlib's ``max_seq_len``. Batches arrive ``[B, T, ...]``; the action
-    distribution's inputs are the policy's tanh-bounded mean and its log-std (RLlib's
-    diagonal Gaussian); the critic reads the same decision input as the actor.
+    distribution's inputs are the policy's mean (tanh-bounded or linear, as the agent's
+    ``actor_mean``) and its log-std (RLlib's diagonal Gaussian); the critic reads the same
+    decision input as the actor.
     """
 
     def setup(self) -> None:

@@ -28,12 +28,18 @@ whole training state (resume: only checkpoint.pt has one)."""
 
 
 def save_checkpoint(path: str | Path, payload: dict[str, Any]) -> None:
-    """Write ``payload`` to ``path`` via a temporary file, fsync and rename (never torn)."""
+    """Write ``payload`` to ``path`` as a checkpoint (:func:`save_torch_atomic`)."""
+    save_torch_atomic(path, {"format": FORMAT, **payload})
+
+
+def save_torch_atomic(path: str | Path, data: Any) -> None:
+    """``torch.save`` ``data`` to ``path`` via a temporary file, fsync and rename: never torn,
+    even by a power loss."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
     with open(tmp, "wb") as f:
-        torch.save({"format": FORMAT, **payload}, f)
+        torch.save(data, f)
         f.flush()
         os.fsync(f.fileno())
     os.replace(tmp, path)

@@ -197,9 +197,28 @@ def test_cli_sweep(local, tmp_path, capsys, monkeypatch):
     assert 'pip install -e ".[ray]"' in capsys.readouterr().err
 
 
-def test_sigint_to_the_process_group_starts_no_queued_run(tmp_path):
+def _children(pid: int) -> list[int]:
+    """The processes whose parent is ``pid`` (Linux ``/proc``)."""
+    import os
+
+    out = []
+    for entry in os.listdir("/proc"):
+        try:
+            with open(f"/proc/{entry}/stat") as f:
+                fields = f.read().rsplit(")", 1)[1].split()
+        except (OSError, IndexError):
+            continue
+        if entry.isdigit() and int(fields[1]) == pid:
+            out.append(int(entry))
+    return out
+
+
+@pytest.mark.parametrize("to, signals", [("group", 1), ("group", 2), ("workers", 2)])
+def test_sigint_to_the_process_group_starts_no_queued_run(tmp_path, to, signals):
     """Ctrl-C (or ``kill -INT -- -PGID``) stops the running runs after their update and
-    starts none of the queued ones, though the pool had already handed them out."""
+    starts none of the queued ones, though the pool had already handed them out; a second
+    Ctrl-C stops the runs at once (keeping their last checkpoints), and starts none either,
+    also when it reaches only the workers (the sweep's own process never saw a signal)."""
     import os
     import signal
     import subprocess
@@ -221,8 +240,15 @@ def test_sigint_to_the_process_group_starts_no_queued_run(tmp_path):
     while not all((d / "metrics.jsonl").is_file() for d in first):  # both inside Trainer.run
         assert proc.poll() is None and time.monotonic() < deadline
         time.sleep(0.5)
-    os.killpg(proc.pid, signal.SIGINT)
+    for k in range(signals):
+        time.sleep(0.05 * k)  # the second lands inside the update the first let finish
+        if to == "group":
+            os.killpg(proc.pid, signal.SIGINT)
+        else:  # the pool's workers (and its resource tracker, which ignores SIGINT)
+            for child in _children(proc.pid):
+                os.kill(child, signal.SIGINT)
     assert proc.wait(timeout=240) != 0
-    assert all((d / "checkpoint.pt").is_file() for d in first)  # saved after their update
+    if signals == 1:
+        assert all((d / "checkpoint.pt").is_file() for d in first)  # saved after their update
     assert not (out / "needs_mode=others-s3").exists()
     assert not (out / "needs_mode=none-s3").exists()

@@ -66,3 +66,28 @@ def test_the_tanh_slope_is_one_minus_the_squared_mean_action():
     terms = episode_terms(env, ScriptedTeam("greedy_pursuit"), 2)
     env.close()
     np.testing.assert_allclose(terms[:, 8], (0.75 + 1.0) / 2)
+
+
+def test_against_the_runs_own_team_every_scripted_target_meets_that_team(tmp_path):
+    import pytest
+
+    from needsrl.bench.target_terms import SCRIPTED_TARGETS, run_target_terms
+    from needsrl.configs import InputError
+    from needsrl.training.config import TrainConfig
+    from needsrl.training.trainer import Trainer
+
+    env = EnvConfig(max_steps=20, n_obstacles=9)
+    cfg = TrainConfig(
+        env=env, num_envs=2, rollout_steps=20, seq_len=10, minibatches=2, epochs=1,
+        total_env_steps=40, select_every=0,
+    )  # fmt: skip
+    trainer = Trainer(cfg, tmp_path / "run")
+    trainer.run(progress=False)
+    trainer.close()
+    report = run_target_terms([tmp_path / "run"], episodes=2, team="self")
+    rows = [line for line in report.splitlines() if line.startswith("| ") and "---" not in line]
+    assert len(rows) == 2 + len(SCRIPTED_TARGETS)  # the header, the run, each script
+    assert "each run's own learned team" in report
+    assert all(f"`{t}` (scripted) vs run's team" in report for t in SCRIPTED_TARGETS)
+    with pytest.raises(InputError, match="--team: got 'nobody'"):
+        run_target_terms([tmp_path / "run"], episodes=2, team="nobody")

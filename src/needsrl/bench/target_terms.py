@@ -15,9 +15,10 @@ from pathlib import Path
 import numpy as np
 
 from needsrl.bench.env_bench import machine
+from needsrl.configs import InputError
 from needsrl.env.vector import VectorTrackingEnv
 from needsrl.experiments.episodes import JointActor, NetworkActor, ScriptedTeam, play_episodes
-from needsrl.experiments.evaluate import EVAL_SEED, load_agents, load_run
+from needsrl.experiments.evaluate import EVAL_SEED, SCRIPTED_TEAMS, load_agents, load_run
 from needsrl.experiments.stats import mean_interval
 from needsrl.world.config import ROBOTS, TARGET, TEAM, UGV, EnvConfig
 
@@ -88,36 +89,49 @@ def run_target_terms(
     runs: list[Path], episodes: int = 25, team: str = "greedy_pursuit", num_envs: int = 25
 ) -> str:
     """The markdown report: per target, the mean of each term over episodes, with a 95%
-    bootstrap interval over episodes. The scripted targets play the default world; each
-    run's target plays its run's."""
+    bootstrap interval over episodes. ``team``: a scripted team, which meets the scripted
+    targets in the default world and each run's learned target in its run's; or ``self``,
+    each run's own learned team, which meets its run's target and then every scripted target
+    in its run's world (is the learned target's play a best response to the team it trained
+    against, or would a script do better by the target's own Eq. 7 against that team?)."""
+    allowed = ("self", *SCRIPTED_TEAMS)
+    if team not in allowed:
+        raise InputError(f"--team: got {team!r}; allowed: one of {allowed}")
+    scripted_team = team != "self"
+    who = f"the scripted `{team}` team" if scripted_team else "each run's own learned team"
     lines = [
         f"Machine: {machine()}",
         "",
-        f"Against the scripted `{team}` team, {episodes} evaluation episodes (seeds from "
-        f"{EVAL_SEED:,}), mean actions; per episode, the sum of each term of the target's "
-        "Eq. 7 return; mean [95% bootstrap interval over episodes].",
+        f"Against {who}, {episodes} evaluation episodes (seeds from {EVAL_SEED:,}), mean actions; per "
+        "episode, the sum of each term of the target's Eq. 7 return; mean [95% bootstrap "
+        "interval over episodes].",
         "",
         "| target | Eq. 7 return | " + " | ".join((*TERMS, *SHARES, SPREAD, SLOPE)) + " |",
         "|---|---:|" + "---:|" * (len(TERMS) + len(SHARES) + 2),
     ]
     worlds = min(num_envs, episodes)
-    for name in SCRIPTED_TARGETS:
-        env = VectorTrackingEnv(EnvConfig(), worlds, target_policy=name, autoreset=False)
+
+    def play(config: EnvConfig, actor, scripted: str | None = None) -> np.ndarray:
+        env = VectorTrackingEnv(config, worlds, target_policy=scripted, autoreset=False)
         try:
-            lines.append(
-                _row(f"`{name}` (scripted)", episode_terms(env, ScriptedTeam(team), episodes))
-            )
+            return episode_terms(env, actor, episodes)
         finally:
             env.close()
+
+    if scripted_team:
+        for name in SCRIPTED_TARGETS:
+            lines.append(_row(f"`{name}` (scripted)", play(EnvConfig(), ScriptedTeam(team), name)))
     for run in runs:
         cfg, ckpt = load_run(run)
-        actor = JointActor(ScriptedTeam(team), NetworkActor(load_agents(cfg, ckpt, [TARGET], run)))
-        env = VectorTrackingEnv(cfg.env, worlds, autoreset=False)
-        try:
-            terms = episode_terms(env, actor, episodes)
-        finally:
-            env.close()
-        steps = ckpt["counters"]["env_steps"]
+        label = f"{Path(run).name} ({ckpt['counters']['env_steps']:,} env-steps)"
+        robots = [TARGET] if scripted_team else [*TEAM, TARGET]
+        learned = NetworkActor(load_agents(cfg, ckpt, robots, run))
+        actor = JointActor(ScriptedTeam(team), learned) if scripted_team else learned
         tanh_mean = cfg.target_agent.actor_mean == "tanh"
-        lines.append(_row(f"{Path(run).name} ({steps:,} env-steps)", terms, tanh_mean))
+        lines.append(_row(label, play(cfg.env, actor), tanh_mean))
+        if not scripted_team:
+            own_team = NetworkActor(load_agents(cfg, ckpt, list(TEAM), run))
+            for name in SCRIPTED_TARGETS:
+                terms = play(cfg.env, own_team, name)
+                lines.append(_row(f"`{name}` (scripted) vs {Path(run).name}'s team", terms))
     return "\n".join(lines)

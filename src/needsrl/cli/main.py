@@ -350,7 +350,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="episodes per cell (contest: 100, evasion-bound: 20, target-terms: 25)",
     )
     b.add_argument(
-        "--team", default="greedy_pursuit", help="scripted team (evasion-bound, target-terms)"
+        "--team",
+        default="greedy_pursuit",
+        help="scripted team (evasion-bound, target-terms; target-terms also takes self: each "
+        "run's own learned team, against its target and every scripted one)",
     )
     b.add_argument(
         "--iterations", type=_positive, default=25, help="search iterations (evasion-bound)"

@@ -89,5 +89,8 @@ def test_against_the_runs_own_team_every_scripted_target_meets_that_team(tmp_pat
     assert len(rows) == 2 + len(SCRIPTED_TARGETS)  # the header, the run, each script
     assert "each run's own learned team" in report
     assert all(f"`{t}` (scripted) vs run's team" in report for t in SCRIPTED_TARGETS)
+    greedy = run_target_terms([tmp_path / "run"], episodes=2, team="greedy_pursuit")
+    learned_row = [line for line in greedy.splitlines() if line.startswith("| run (")]
+    assert learned_row and learned_row[0] not in report  # another team played the target
     with pytest.raises(InputError, match="--team: got 'nobody'"):
         run_target_terms([tmp_path / "run"], episodes=2, team="nobody")

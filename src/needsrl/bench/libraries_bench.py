@@ -157,7 +157,8 @@ def run_libraries_bench(env_steps: int = 12_800) -> str:
     lines = [
         f"Machine: {machine()}; torch {torch.__version__}",
         "",
-        f"About {env_steps:,} env-steps per trainer after a warm-up; {ROBOTS} learning robots.",
+        f"About {env_steps:,} env-steps per trainer after a warm-up (BenchMARL's run timed "
+        f"whole, its start-up included); {ROBOTS} learning robots.",
         "",
         "| trainer | env-steps | agent-steps/s | agent-steps per CPU-second | "
         "vs needsrl (per s) | vs needsrl (per CPU-s) |",

@@ -5,7 +5,10 @@ each episode's return of the target into those four sums, for the scripted targe
 each run's learned target, all against the same scripted team (``greedy_pursuit`` by
 default) on the evaluation episodes. A target that evades well keeps the first term near 0;
 one that keeps clear of hazards and reaches its destination keeps the last two near 0 and
-above. The split shows which part of its objective a learned target fails at.
+above. The split shows which part of its objective a learned target fails at. With
+``team="self"`` (``--team self``) each run's own learned team plays instead, against the
+run's target and then against every scripted target: whether a script would have done
+better, by the target's own Eq. 7, against the very team the learned target trained with.
 """
 
 from __future__ import annotations

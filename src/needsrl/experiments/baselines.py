@@ -54,20 +54,20 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
 
-from needsrl.configs import InputError, apply_overrides, cached_json, check, load_yaml, to_dict
+from needsrl.configs import InputError, apply_overrides, cached_json, check, to_dict
 from needsrl.env.vector import VectorTrackingEnv
 from needsrl.experiments.episodes import JointActor, ScriptedTeam, one_torch_thread, play_episodes
 from needsrl.experiments.evaluate import EVAL_SEED, evaluate_run, load_run
 from needsrl.experiments.fig4 import QUICK as FIG4_QUICK
 from needsrl.experiments.fig4 import read_curves
 from needsrl.experiments.sweep import (
-    SPEC_FILE,
     SweepSpec,
     check_spec_file,
     plan,
     raise_failures,
     run_sweep,
 )
+from needsrl.training.checkpoint import load_checkpoint
 from needsrl.training.config import TrainConfig
 from needsrl.world.config import TARGET
 
@@ -417,10 +417,12 @@ def run_baselines(
     spec = needsrl_spec(env_steps, seeds, quick)
     needsrl_runs = {r.seed: out / "needsrl" / r.name for r in plan(spec)}
     check_spec_file(out / "needsrl", spec)  # before any run trains, as every refusal here
-    saved_spec = out / "needsrl" / SPEC_FILE
-    if saved_spec.is_file():
-        trained = load_yaml(SweepSpec, saved_spec).base["total_env_steps"]
-        check_budget(saved_spec, trained, env_steps)
+    for run in needsrl_runs.values():  # what each run trained to, not what was asked of it
+        if (run / "checkpoint.pt").is_file():
+            ckpt = load_checkpoint(run / "checkpoint.pt")
+            # Its budget, or less if it stopped short; not the last update's overshoot.
+            trained = min(ckpt["counters"]["env_steps"], ckpt["config"]["total_env_steps"])
+            check_budget(run, trained, env_steps)
     settings = {
         (m, s): benchmarl_settings(m, s, env_steps, quick) for m in BENCHMARL_METHODS for s in seeds
     }

@@ -355,8 +355,9 @@ def run_sweep(
     finally:
         signal.signal(signal.SIGINT, previous)
         bar.close()
-    rows = summary_rows(out, spec, runs, bar, errors)
-    write_summary(summary, rows)
+        # Also after a stop: a run stopped by a second Ctrl-C was never reported.
+        rows = summary_rows(out, spec, runs, bar, errors)
+        write_summary(summary, rows)
     raise_failures(errors, len(runs), "runs")
     return rows
 

@@ -15,7 +15,7 @@ import types
 import typing
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import IO, Any, TypeVar
 
 import yaml
 
@@ -260,13 +260,19 @@ def load_yaml(cls: type[C], path: str | Path) -> C:
 def write_text_atomic(path: str | Path, text: str) -> None:
     """Write ``text`` to ``path`` via a temporary file and a rename: a reader (or a run
     killed mid-write) never sees half a file."""
+    write_atomic(path, lambda f: f.write(text), "w")
+
+
+def write_atomic(path: str | Path, write: Callable[[IO], Any], mode: str = "wb") -> None:
+    """``write(f)`` into a temporary file beside ``path``, fsync, then rename it to ``path``:
+    a reader, a run killed mid-write or a power loss never leaves half a file."""
     path = Path(path)
     tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "w") as f:
-        f.write(text)
+    with open(tmp, mode) as f:
+        write(f)
         f.flush()
-        os.fsync(f.fileno())  # nor a power loss
-    tmp.replace(path)
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
 
 
 def cached_json(path: str | Path, key: Any, compute: Callable[[], Any], field: str) -> Any:

@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from typing import Any
 
 import torch
 
-from needsrl.configs import InputError, to_dict
+from needsrl.configs import InputError, to_dict, write_atomic
 from needsrl.training.config import RESUMABLE, TrainConfig
 from needsrl.world.config import TARGET
 
@@ -35,14 +34,8 @@ def save_checkpoint(path: str | Path, payload: dict[str, Any]) -> None:
 def save_torch_atomic(path: str | Path, data: Any) -> None:
     """``torch.save`` ``data`` to ``path`` via a temporary file, fsync and rename: never torn,
     even by a power loss."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as f:
-        torch.save(data, f)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    write_atomic(path, lambda f: torch.save(data, f))
 
 
 def load_checkpoint(path: str | Path, kind: str = "networks") -> dict[str, Any]:

@@ -6,9 +6,9 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 BIN=${BIN:-.venv/bin}
 $BIN/needsrl sweep specs/target_mean.yaml --out results/target_mean --workers 2 --quiet  # issue 9
+$BIN/needsrl sweep specs/selfplay.yaml --out results/selfplay --workers 2 --quiet  # issue 9
 # Issue 10: results/target_mean showed that an unbounded mean does not keep the learned
 # target from collapsing (BENCHMARKS.md), so Fig. 4 resumes in the default config.
 $BIN/needsrl reproduce fig4 --out results/fig4 --workers 2 --quiet
-$BIN/needsrl sweep specs/selfplay.yaml --out results/selfplay --workers 2 --quiet  # issue 9
 $BIN/needsrl reproduce baselines --out results/baselines --workers 2  # issue 11 (~3 h)
 $BIN/needsrl reproduce fig3 --out results/fig3 --sweep results/fig4 --quiet  # issue 10

@@ -213,12 +213,16 @@ def _children(pid: int) -> list[int]:
     return out
 
 
-@pytest.mark.parametrize("to, signals", [("group", 1), ("group", 2), ("workers", 2)])
+@pytest.mark.parametrize(
+    "to, signals", [("group", 1), ("group", 2), ("workers", 2), ("parent", 1), ("parent", 2)]
+)
 def test_sigint_to_the_process_group_starts_no_queued_run(tmp_path, to, signals):
     """Ctrl-C (or ``kill -INT -- -PGID``) stops the running runs after their update and
     starts none of the queued ones, though the pool had already handed them out; a second
     Ctrl-C stops the runs at once (keeping their last checkpoints), and starts none either,
-    also when it reaches only the workers (the sweep's own process never saw a signal)."""
+    also when it reaches only the workers (the sweep's own process never saw a signal).
+    Sent to the sweep's process alone, it stops the running runs after their update too,
+    and a second one there cannot break the pool's shutdown (it hung the sweep once)."""
     import os
     import signal
     import subprocess
@@ -244,11 +248,15 @@ def test_sigint_to_the_process_group_starts_no_queued_run(tmp_path, to, signals)
         time.sleep(0.05 * k)  # the second lands inside the update the first let finish
         if to == "group":
             os.killpg(proc.pid, signal.SIGINT)
+        elif to == "parent":
+            os.kill(proc.pid, signal.SIGINT)
         else:  # the pool's workers (and its resource tracker, which ignores SIGINT)
             for child in _children(proc.pid):
                 os.kill(child, signal.SIGINT)
     assert proc.wait(timeout=240) != 0
-    if signals == 1:
+    if signals == 1 or to == "parent":
         assert all((d / "checkpoint.pt").is_file() for d in first)  # saved after their update
+    for d in first:  # stopped within an update or two of the signal, not trained to 400
+        assert len((d / "metrics.jsonl").read_text().splitlines()) < 50
     assert not (out / "needs_mode=others-s3").exists()
     assert not (out / "needs_mode=none-s3").exists()

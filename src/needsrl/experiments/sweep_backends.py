@@ -10,8 +10,10 @@ from __future__ import annotations
 import multiprocessing
 import os
 import signal
-from collections.abc import Callable
+import threading
+from collections.abc import Callable, Iterator
 from concurrent.futures import Future, ProcessPoolExecutor, as_completed
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -50,13 +52,16 @@ def is_finished(config: TrainConfig, counters: dict[str, Any]) -> bool:
     return config.max_minutes is not None and counters["elapsed"] >= 60 * config.max_minutes
 
 
-def run_cell(folder: str, config: TrainConfig, resume: bool) -> dict[str, Any]:
-    """Train one run to its budget (a new one, or its checkpoint resumed); its counters."""
+def run_cell(
+    folder: str, config: TrainConfig, resume: bool, stop_when: Callable[[], bool] | None = None
+) -> dict[str, Any]:
+    """Train one run to its budget (a new one, or its checkpoint resumed); its counters.
+    ``stop_when`` stops it between updates, as a first Ctrl-C does."""
     from needsrl.training.trainer import Trainer  # here: a spawned worker imports torch once
 
     trainer = Trainer(config, folder, resume=resume)
     try:
-        trainer.run(progress=False)
+        trainer.run(progress=False, stop_when=stop_when)
     finally:
         trainer.close()
     counters = {"update": trainer.update, "env_steps": trainer.env_steps}
@@ -95,8 +100,8 @@ def _pool_cell(folder: str, config: TrainConfig, resume: bool) -> dict[str, Any]
     """
     if _STOP.is_set():
         return None
-    try:
-        result = run_cell(folder, config, resume)
+    try:  # the event also stops a running run: the parent may be the only one signalled
+        result = run_cell(folder, config, resume, stop_when=_STOP.is_set)
     except KeyboardInterrupt:  # a second SIGINT, inside an update
         _STOP.set()
         raise
@@ -136,7 +141,7 @@ def run_local(jobs: list[Job], workers: int, report: Report) -> None:
     pool = ProcessPoolExecutor(
         workers, mp_context=context, initializer=_init_worker, initargs=(stop,)
     )
-    with pool:
+    with _one_keyboard_interrupt() as stopping, pool:
         futures = {pool.submit(_pool_cell, str(j.folder), j.config, j.resume): j for j in jobs}
         try:
             for future in as_completed(futures):
@@ -145,14 +150,46 @@ def run_local(jobs: list[Job], workers: int, report: Report) -> None:
                     # sent to the workers): the sweep stops too, as with one worker.
                     raise KeyboardInterrupt
         except KeyboardInterrupt:
+            stopping()  # from here on, SIGINT cannot break the shutdown
             stop.set()  # a job already handed to a worker returns without training
             for future in futures:
                 future.cancel()  # queued runs never start
-            pool.shutdown(wait=True)  # running ones save after their current update
+            pool.shutdown(wait=True)  # running ones stop and save after their update
             for future, job in futures.items():
                 if future.done() and not future.cancelled() and job.name not in reported:
                     collect(future, job)
             raise
+
+
+@contextmanager
+def _one_keyboard_interrupt() -> Iterator[Callable[[], None]]:
+    """SIGINT raises KeyboardInterrupt here until the yielded function is called or it has
+    raised once; later ones are ignored (a no-op off the main thread, which cannot trap it).
+
+    A second Ctrl-C that interrupted the pool's shutdown left it half shut (its manager
+    thread died on a closed pipe, the idle workers waited for work forever, and the sweep
+    hung at exit). The workers see that Ctrl-C themselves, or the stop event, and stop.
+    """
+    stopping = False
+
+    def stop() -> None:
+        nonlocal stopping
+        stopping = True
+
+    if threading.current_thread() is not threading.main_thread():
+        yield stop
+        return
+
+    def interrupt(*_: Any) -> None:
+        if not stopping:
+            stop()
+            raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGINT, interrupt)
+    try:
+        yield stop
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def run_ray(jobs: list[Job], workers: int, report: Report) -> None:

@@ -14,6 +14,7 @@ import os
 import resource
 import signal
 import time
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
@@ -334,15 +335,22 @@ class Trainer:
             stats["perf/select_seconds"] = time.perf_counter() - t3
         return stats
 
-    def run(self, progress: bool = True) -> list[dict[str, float]]:
+    def run(
+        self, progress: bool = True, stop_when: Callable[[], bool] | None = None
+    ) -> list[dict[str, float]]:
         """Train until total_env_steps (or max_minutes). A first Ctrl-C stops after the
-        current update and saves; a second stops at once, keeping the last checkpoint."""
+        current update and saves; a second stops at once, keeping the last checkpoint.
+        ``stop_when`` (checked between updates) stops it as a first Ctrl-C does."""
         cfg = self.cfg
         history: list[dict[str, float]] = []
         previous = signal.getsignal(signal.SIGINT)
+        updating = False
 
         def stop(*_: Any) -> None:
-            if self._stop:
+            # A second Ctrl-C abandons the update it lands in; one that lands in logging or
+            # checkpointing only ends the loop after them: an exception raised inside
+            # TensorBoard's writer once left its thread waiting forever.
+            if self._stop and updating:
                 raise KeyboardInterrupt
             self._stop = True
 
@@ -352,9 +360,14 @@ class Trainer:
         )
         try:
             while self.env_steps < cfg.total_env_steps and not self._stop:
+                if stop_when is not None and stop_when():
+                    self._stop = True  # as a first Ctrl-C: a second one stops at once
+                    break
                 if cfg.max_minutes is not None and self.elapsed >= 60 * cfg.max_minutes:
                     break
+                updating = True
                 stats = self.train_update()
+                updating = False
                 history.append(stats)
                 self.logger.log(self.env_steps, stats)
                 if self.update % cfg.checkpoint_every == 0:

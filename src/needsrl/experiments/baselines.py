@@ -44,13 +44,11 @@ from __future__ import annotations
 
 import contextlib
 import json
-import multiprocessing
 import shutil
 import signal
 import time
 import uuid
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
 
@@ -60,6 +58,7 @@ from needsrl.experiments.episodes import JointActor, ScriptedTeam, one_torch_thr
 from needsrl.experiments.evaluate import EVAL_SEED, evaluate_run, load_run
 from needsrl.experiments.fig4 import QUICK as FIG4_QUICK
 from needsrl.experiments.fig4 import read_curves
+from needsrl.experiments.stoppable_pool import StoppablePool
 from needsrl.experiments.sweep import (
     SweepSpec,
     check_spec_file,
@@ -303,35 +302,6 @@ def evaluate_benchmarl(folder: str, episodes: int) -> dict[str, Any]:
     return _cached(path, _eval_key(episodes, saved["meta"]["run_id"]), compute)
 
 
-_STOP: Any = None
-"""In a pool worker: the pool's stop event (set once any job stopped on Ctrl-C)."""
-
-
-def _init_worker(stop: Any) -> None:
-    import torch
-
-    global _STOP
-    _STOP = stop
-    torch.set_num_threads(1)  # runs side by side, one core each
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # a job re-enables it while it runs
-
-
-def _pool_job(fn: Callable[..., Any], args: tuple) -> Any:
-    """``fn(*args)`` in a pool worker, unless the pool is stopping (then None, not run).
-
-    A process pool hands a worker its next job before the parent hears that one stopped,
-    and such a job cannot be cancelled: without the event, Ctrl-C to the process group
-    started the job queued next (as it did in sweeps, `sweep_backends._pool_cell`).
-    """
-    if _STOP.is_set():
-        return None
-    try:
-        return fn(*args)
-    except KeyboardInterrupt:
-        _STOP.set()  # this job stopped on Ctrl-C: no worker starts another
-        raise
-
-
 def run_jobs(jobs: list[Job], workers: int, progress: bool = True) -> dict[str, Any]:
     """Every job's result by label, ``workers`` side by side in spawned processes (one:
     in this process, one after another). A failed job does not stop the others; then a
@@ -359,24 +329,11 @@ def run_jobs(jobs: list[Job], workers: int, progress: bool = True) -> dict[str, 
                 else:
                     done(label, value)
     elif jobs:
-        context = multiprocessing.get_context("spawn")  # no fork of a process holding torch
-        stop = context.Event()
-        with ProcessPoolExecutor(
-            min(workers, len(jobs)),
-            mp_context=context,
-            initializer=_init_worker,
-            initargs=(stop,),
-        ) as pool:
-            futures = {pool.submit(_pool_job, fn, args): label for label, fn, args in jobs}
-            try:
-                for future in as_completed(futures):
-                    err = future.exception()
-                    done(futures[future], None if err else future.result(), err)
-            except KeyboardInterrupt:
-                stop.set()  # a job already handed to a worker returns without running
-                for future in futures:
-                    future.cancel()  # queued jobs never start; needsrl's running ones save
-                raise
+        with StoppablePool(min(workers, len(jobs))) as pool:
+            futures = {pool.submit(fn, *args): label for label, fn, args in jobs}
+            for future in pool.as_completed():  # Ctrl-C, or a job's: the pool stops
+                err = future.exception()
+                done(futures[future], None if err else future.result(), err)
     raise_failures(errors, len(jobs), "jobs")
     return results
 

@@ -7,18 +7,15 @@ ordinary run folder and gives the same metrics on either backend.
 
 from __future__ import annotations
 
-import multiprocessing
 import os
-import signal
-import threading
-from collections.abc import Callable, Iterator
-from concurrent.futures import Future, ProcessPoolExecutor, as_completed
-from contextlib import contextmanager
+from collections.abc import Callable
+from concurrent.futures import Future
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from needsrl.configs import InputError
+from needsrl.experiments.stoppable_pool import StoppablePool, request_stop, stop_requested
 from needsrl.training.config import TrainConfig
 
 BACKENDS = ("local", "ray")
@@ -52,16 +49,13 @@ def is_finished(config: TrainConfig, counters: dict[str, Any]) -> bool:
     return config.max_minutes is not None and counters["elapsed"] >= 60 * config.max_minutes
 
 
-def run_cell(
-    folder: str, config: TrainConfig, resume: bool, stop_when: Callable[[], bool] | None = None
-) -> dict[str, Any]:
-    """Train one run to its budget (a new one, or its checkpoint resumed); its counters.
-    ``stop_when`` stops it between updates, as a first Ctrl-C does."""
+def run_cell(folder: str, config: TrainConfig, resume: bool) -> dict[str, Any]:
+    """Train one run to its budget (a new one, or its checkpoint resumed); its counters."""
     from needsrl.training.trainer import Trainer  # here: a spawned worker imports torch once
 
     trainer = Trainer(config, folder, resume=resume)
-    try:
-        trainer.run(progress=False, stop_when=stop_when)
+    try:  # in a pool worker, the pool's stop event stops it too (SIGINT to the parent only)
+        trainer.run(progress=False, stop_when=stop_requested)
     finally:
         trainer.close()
     counters = {"update": trainer.update, "env_steps": trainer.env_steps}
@@ -79,34 +73,11 @@ def run_jobs(jobs: list[Job], backend: str, workers: int, report: Report) -> Non
         run_local(jobs, workers, report)
 
 
-_STOP: Any = None
-"""In a pool worker: the pool's stop event (set once any run stopped on SIGINT)."""
-
-
-def _init_worker(stop: Any) -> None:
-    # A terminal's Ctrl-C reaches every worker: an idle one ignores it, a training one is
-    # inside Trainer.run, whose own handler finishes the update and saves.
-    global _STOP
-    _STOP = stop
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-def _pool_cell(folder: str, config: TrainConfig, resume: bool) -> dict[str, Any] | None:
-    """:func:`run_cell` in a pool worker; None (not started) once the pool is stopping.
-
-    A process pool hands a worker its next job before the parent hears that a run
-    stopped, and such a job cannot be cancelled: without the event, a sweep stopped by
-    SIGINT to its process group went on with the runs queued next.
-    """
-    if _STOP.is_set():
-        return None
-    try:  # the event also stops a running run: the parent may be the only one signalled
-        result = run_cell(folder, config, resume, stop_when=_STOP.is_set)
-    except KeyboardInterrupt:  # a second SIGINT, inside an update
-        _STOP.set()
-        raise
+def _pool_cell(folder: str, config: TrainConfig, resume: bool) -> dict[str, Any]:
+    """:func:`run_cell` in a pool worker: a run that stopped short stops the pool."""
+    result = run_cell(folder, config, resume)
     if not result["finished"]:
-        _STOP.set()  # this run stopped on SIGINT: no worker starts another
+        request_stop()  # this run stopped on SIGINT: no worker starts another
     return result
 
 
@@ -124,7 +95,6 @@ def run_local(jobs: list[Job], workers: int, report: Report) -> None:
             if not result["finished"]:  # Trainer.run stopped on Ctrl-C: so does the sweep
                 raise KeyboardInterrupt
         return
-    context = multiprocessing.get_context("spawn")  # no fork of a process holding torch
     reported: set[str] = set()
 
     def collect(future: Future, job: Job) -> bool:
@@ -137,59 +107,20 @@ def run_local(jobs: list[Job], workers: int, report: Report) -> None:
         report(job, result, err)
         return err is None and not result["finished"]
 
-    stop = context.Event()
-    pool = ProcessPoolExecutor(
-        workers, mp_context=context, initializer=_init_worker, initargs=(stop,)
-    )
-    with _one_keyboard_interrupt() as stopping, pool:
+    with StoppablePool(workers) as pool:
         futures = {pool.submit(_pool_cell, str(j.folder), j.config, j.resume): j for j in jobs}
         try:
-            for future in as_completed(futures):
+            for future in pool.as_completed():
                 if collect(future, futures[future]):
                     # A worker's run stopped on SIGINT (a terminal's Ctrl-C, or a signal
                     # sent to the workers): the sweep stops too, as with one worker.
                     raise KeyboardInterrupt
         except KeyboardInterrupt:
-            stopping()  # from here on, SIGINT cannot break the shutdown
-            stop.set()  # a job already handed to a worker returns without training
-            for future in futures:
-                future.cancel()  # queued runs never start
-            pool.shutdown(wait=True)  # running ones stop and save after their update
+            pool.stop()  # queued runs never start; running ones save after their update
             for future, job in futures.items():
                 if future.done() and not future.cancelled() and job.name not in reported:
                     collect(future, job)
             raise
-
-
-@contextmanager
-def _one_keyboard_interrupt() -> Iterator[Callable[[], None]]:
-    """SIGINT raises KeyboardInterrupt here until the yielded function is called or it has
-    raised once; later ones are ignored (a no-op off the main thread, which cannot trap it).
-
-    A second Ctrl-C that interrupted the pool's shutdown left it half shut (its manager
-    thread died on a closed pipe, the idle workers waited for work forever, and the sweep
-    hung at exit). The workers see that Ctrl-C themselves, or the stop event, and stop.
-    """
-    stopping = False
-
-    def stop() -> None:
-        nonlocal stopping
-        stopping = True
-
-    if threading.current_thread() is not threading.main_thread():
-        yield stop
-        return
-
-    def interrupt(*_: Any) -> None:
-        if not stopping:
-            stop()
-            raise KeyboardInterrupt
-
-    previous = signal.signal(signal.SIGINT, interrupt)
-    try:
-        yield stop
-    finally:
-        signal.signal(signal.SIGINT, previous)
 
 
 def run_ray(jobs: list[Job], workers: int, report: Report) -> None:

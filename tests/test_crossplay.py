@@ -66,6 +66,10 @@ def test_the_matrix_fills_every_pair_caches_it_and_groups_by_variant(sweep, monk
     assert (sweep / "crossplay.png").stat().st_size > 0
     cache = json.loads((sweep / "crossplay.json").read_text())
     assert len(cache) == 4
+    (sweep / "crossplay.json").write_text('{"a-s1 | a-s1": {"st')  # torn: scored again
+    monkeypatch.setattr(crossplay, "evaluate_run", evaluate_run)
+    assert crossplay.crossplay_matrix(sweep, episodes=2, progress=False) == rows
+    assert len(json.loads((sweep / "crossplay.json").read_text())) == 4
 
 
 def test_a_folder_without_runs_is_refused(tmp_path):

@@ -65,12 +65,12 @@ def crossplay_matrix(
     runs = sweep_runs(folder)
     stamps = {r.name: _stamp(r) for r in runs}
     cache_path = folder / CACHE
-    cache: dict[str, Any] = {}
-    if cache_path.is_file():
-        try:
-            cache = json.loads(cache_path.read_text())
-        except json.JSONDecodeError as err:
-            raise InputError(f"{cache_path}: not JSON ({err}); delete it to score again") from None
+    try:
+        cache = json.loads(cache_path.read_text())
+    except (OSError, ValueError):  # missing, or torn: every pair is scored again
+        cache = {}
+    if not isinstance(cache, dict):
+        cache = {}  # a cache never holds the only copy of anything
     rows = []
     pairs = [(t, g) for t in runs for g in runs]
     for team, target in tqdm(pairs, desc="cross-play pairs", disable=not progress):

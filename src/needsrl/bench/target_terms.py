@@ -132,9 +132,8 @@ def run_target_terms(
         actor = JointActor(ScriptedTeam(team), learned) if scripted_team else learned
         tanh_mean = cfg.target_agent.actor_mean == "tanh"
         lines.append(_row(label, play(cfg.env, actor), tanh_mean))
-        if not scripted_team:
-            own_team = NetworkActor(load_agents(cfg, ckpt, list(TEAM), run))
+        if not scripted_team:  # the same networks: a scripted target's env has no target_0
             for name in SCRIPTED_TARGETS:
-                terms = play(cfg.env, own_team, name)
+                terms = play(cfg.env, learned, name)
                 lines.append(_row(f"`{name}` (scripted) vs {Path(run).name}'s team", terms))
     return "\n".join(lines)

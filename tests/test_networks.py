@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from needsrl import EnvConfig, make_vector_env
 from needsrl.agents.config import AgentConfig
@@ -77,3 +79,58 @@ def test_an_unknown_actor_mean_is_refused_by_name():
 
     with pytest.raises(InputError, match="actor_mean"):
         AgentConfig(actor_mean="sigmoid")
+
+
+@given(
+    loc=st.floats(-3.0, 3.0),
+    scale=st.floats(0.05, 2.0),
+)
+@settings(max_examples=30, deadline=None)
+def test_the_clipped_log_prob_is_that_of_the_executed_action(loc, scale):
+    """``action_log_prob: clipped``: the density inside the box, the Gaussian's tail mass at
+    and past a bound; those masses and the density inside add up to 1."""
+    from scipy import integrate, stats
+
+    from needsrl.agents.networks import ClippedNormal
+
+    dist = ClippedNormal(torch.tensor([loc]), torch.tensor([scale]))
+    inside = torch.tensor([0.3])
+    assert torch.allclose(
+        dist.log_prob(inside), torch.distributions.Normal(loc, scale).log_prob(inside)
+    )
+    below = dist.log_prob(torch.tensor([-1.0])).item()
+    assert below == pytest.approx(stats.norm.logcdf(-1.0, loc, scale), rel=1e-5, abs=1e-4)
+    assert dist.log_prob(torch.tensor([-7.0])).item() == pytest.approx(below)  # same action
+    above = dist.log_prob(torch.tensor([2.5])).item()
+    assert above == pytest.approx(stats.norm.logsf(1.0, loc, scale), rel=1e-5, abs=1e-4)
+    mass, _ = integrate.quad(lambda a: stats.norm.pdf(a, loc, scale), -1.0, 1.0)
+    assert np.exp(below) + mass + np.exp(above) == pytest.approx(1.0, abs=1e-4)
+
+
+def test_a_clipped_sample_stops_pulling_a_mean_past_the_edge():
+    """Why it exists: with the density, a sample past the edge pulls the mean toward itself
+    however far out the mean already is; scored as the executed action, the pull fades."""
+    from needsrl.agents.networks import ClippedNormal
+
+    for kind, far_pull in ((torch.distributions.Normal, 1.0), (ClippedNormal, 1e-3)):
+        pulls = []
+        for loc in (1.0, 3.0):
+            mean = torch.tensor([loc], requires_grad=True)
+            kind(mean, torch.tensor([0.4])).log_prob(torch.tensor([loc + 0.5])).sum().backward()
+            pulls.append(mean.grad.item())
+        assert pulls[0] > 0  # both: a good clipped sample at first pushes the mean out
+        assert (pulls[1] > far_pull) == (kind is torch.distributions.Normal)
+
+
+def test_the_network_scores_actions_as_its_config_says():
+    from needsrl.agents.networks import ClippedNormal, RobotNetwork
+    from needsrl.configs import InputError
+
+    env = make_vector_env(EnvConfig(), 1)
+    space = env.observation_space("target_0")
+    env.close()
+    for option, kind in (("density", torch.distributions.Normal), ("clipped", ClippedNormal)):
+        net = RobotNetwork(space, AgentConfig(action_log_prob=option), False)
+        assert type(net.policy(torch.zeros(1, net.actor[0].in_features))) is kind
+    with pytest.raises(InputError, match="action_log_prob"):
+        AgentConfig(action_log_prob="beta")

@@ -151,11 +151,15 @@ def _metrics(run_dir) -> list[dict]:
     ]
 
 
-@pytest.mark.parametrize("actor_mean", ["tanh", "linear"])
-def test_a_mean_pushed_to_the_box_edge_is_logged(tmp_path, actor_mean):
+@pytest.mark.parametrize(
+    "actor_mean, log_prob", [("tanh", "density"), ("linear", "density"), ("tanh", "clipped")]
+)
+def test_a_mean_pushed_to_the_box_edge_is_logged(tmp_path, actor_mean, log_prob):
     """``losses/ROBOT/mean_at_edge``: ~0 at the initialisation, 1 for a mean driven to a
-    corner of the action box (the collapse BENCHMARKS' issue 9 section describes)."""
-    cfg = small(target_agent=AgentConfig(actor_mean=actor_mean))  # two updates
+    corner of the action box (the collapse BENCHMARKS' issue 9 section describes); PPO
+    trains with either action log-probability."""
+    agent = AgentConfig(actor_mean=actor_mean, action_log_prob=log_prob)
+    cfg = small(target_agent=agent)  # two updates
     t = Trainer(cfg, tmp_path)
     with torch.no_grad():
         t.agents.networks["target_0"].actor[-1].bias.copy_(torch.tensor([8.0, -8.0]))
@@ -164,6 +168,8 @@ def test_a_mean_pushed_to_the_box_edge_is_logged(tmp_path, actor_mean):
     row = json.loads((tmp_path / "metrics.jsonl").read_text().splitlines()[-1])
     assert row["losses/target_0/mean_at_edge"] == 1.0
     assert row["losses/uav_0/mean_at_edge"] < 0.05
+    assert np.isfinite(row["losses/target_0/policy_loss"])
+    assert row["losses/target_0/approx_kl"] >= 0
 
 
 def test_same_seed_gives_identical_metrics(tmp_path):

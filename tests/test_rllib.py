@@ -13,6 +13,7 @@ from ray.rllib.env.single_agent_episode import SingleAgentEpisode
 
 import needsrl
 from needsrl import EnvConfig
+from needsrl.agents.config import AgentConfig
 from needsrl.agents.runtime import to_torch
 from needsrl.configs import InputError
 from needsrl.interop.rllib_module import (
@@ -124,6 +125,8 @@ def test_ppo_config_refuses_bad_settings_by_name():
         ppo_config(TINY, max_seq_len=0)
     with pytest.raises(InputError, match="needs_coef"):
         ppo_config(TINY, needs_coef=float("nan"))
+    with pytest.raises(InputError, match="target_agent.action_log_prob"):
+        ppo_config(TINY, target_agent=AgentConfig(action_log_prob="clipped"))
     env = needsrl.make_env(TINY)
     with pytest.raises(InputError, match="needs_mode"):
         NeedsRLModule(

@@ -8,6 +8,7 @@ from needsrl.configs import check, check_finite
 
 NEEDS_MODES = ("all", "own", "others", "none", "fixed_own", "fixed_others")
 ACTOR_MEANS = ("tanh", "linear")
+ACTION_LOG_PROBS = ("density", "clipped")
 
 
 @dataclass(frozen=True)
@@ -36,6 +37,8 @@ class AgentConfig:
     """Widths of the actor's and the critic's 2-layer MLPs (the paper's 42 then 100 units)."""
     actor_mean: str = "tanh"
     """The Gaussian policy's mean: tanh (bounded to the action box) or linear (unbounded; the env clips actions, as CleanRL's continuous PPO). A saturated tanh passes no gradient, so a mean pushed to a corner of the box stays there (BENCHMARKS.md, issue 9)."""
+    action_log_prob: str = "density"
+    """How PPO scores a sampled action: density (the Gaussian density at the sample, which the env then clips to the box) or clipped (the probability of the action the env executes: for a sample beyond a bound, the Gaussian's mass beyond it; clipped-action policy gradient, Fujita & Maeda 2018), which removes the push of clipped samples on the mean toward and past the box's edge."""
     init_log_std: float = -0.5
     """Initial log standard deviation of the Gaussian policy."""
     huber_delta: float = 1.5
@@ -53,6 +56,12 @@ class AgentConfig:
         )
         check(
             self.actor_mean in ACTOR_MEANS, "actor_mean", f"one of {ACTOR_MEANS}", self.actor_mean
+        )
+        check(
+            self.action_log_prob in ACTION_LOG_PROBS,
+            "action_log_prob",
+            f"one of {ACTION_LOG_PROBS}",
+            self.action_log_prob,
         )
         fixed = self.needs_mode.startswith("fixed_")
         if fixed:

@@ -130,6 +130,24 @@ def _init_weights(module: nn.Module) -> None:
             nn.init.zeros_(m.bias_hh)
 
 
+class ClippedNormal(Normal):
+    """A Gaussian over actions that the env clips to the box [-1, 1]: ``log_prob`` is that
+    of the executed action, the tail mass beyond a bound for a sample at or past it.
+
+    With the density instead, a clipped sample that did well pulls the mean toward itself,
+    past the edge, though any point past the edge gives the same action: the mean drifts
+    out of the box and stays there (the collapse of BENCHMARKS.md, issue 9). The tail
+    mass's gradient fades as the mean moves past the bound (Fujita & Maeda, 2018, "Clipped
+    Action Policy Gradient"). ``entropy`` stays the Gaussian's.
+    """
+
+    def log_prob(self, value: torch.Tensor) -> torch.Tensor:
+        below = torch.special.log_ndtr((-1.0 - self.loc) / self.scale)  # log P(sample <= -1)
+        above = torch.special.log_ndtr((self.loc - 1.0) / self.scale)  # log P(sample >= 1)
+        inside = super().log_prob(value)
+        return torch.where(value <= -1.0, below, torch.where(value >= 1.0, above, inside))
+
+
 def _mlp(inp: int, hidden: tuple[int, int], out: int) -> nn.Sequential:
     return nn.Sequential(
         nn.Linear(inp, hidden[0]),
@@ -151,7 +169,8 @@ class RobotNetwork(nn.Module):
 
     The Gaussian actor's mean is ``tanh``-bounded to the action box [-1, 1] (or, with
     ``actor_mean: linear``, unbounded); samples may fall outside the box and the env clips
-    them (log-probabilities are of the unclipped samples).
+    them (log-probabilities are the density at the unclipped sample, or, with
+    ``action_log_prob: clipped``, those of the clipped action: :class:`ClippedNormal`).
     """
 
     def __init__(self, obs_space: spaces.Dict, config: AgentConfig, team: bool) -> None:
@@ -327,7 +346,8 @@ class RobotNetwork(nn.Module):
         mean = self.actor(x)
         if self.config.actor_mean == "tanh":
             mean = torch.tanh(mean)
-        return Normal(mean, self.log_std.exp().expand_as(mean), validate_args=False)
+        kind = ClippedNormal if self.config.action_log_prob == "clipped" else Normal
+        return kind(mean, self.log_std.exp().expand_as(mean), validate_args=False)
 
     def value(self, x: torch.Tensor) -> torch.Tensor:
         """The critic's value ``[B]`` for decision inputs ``x``."""

@@ -219,10 +219,16 @@ def ppo_config(
     env_overrides = to_dict(env)
     if target_policy is not None:
         env_overrides["target_policy"] = target_policy
+    configs = {True: team_agent or AgentConfig(), False: target_agent or AgentConfig()}
+    for name, agent in (("team_agent", configs[True]), ("target_agent", configs[False])):
+        if agent.action_log_prob != "density":  # RLlib scores actions with its own Gaussian
+            raise InputError(
+                f"{name}.action_log_prob: got {agent.action_log_prob!r}; allowed under RLlib: "
+                "'density' (RLlib's diagonal Gaussian scores the actions)"
+            )
     probe = needsrl.make_env(env, target_policy=target_policy)
     agents = list(probe.possible_agents)
     spaces = observation_spaces(env, agents)
-    configs = {True: team_agent or AgentConfig(), False: target_agent or AgentConfig()}
     specs = {
         a: RLModuleSpec(
             module_class=NeedsRLModule,

@@ -195,6 +195,11 @@ def test_bench_contest_scores_every_match_on_every_layout_family(tiny_run):
         assert ("team vs evasive", family) in matches
     assert ("greedy_pursuit vs its target", "training layouts") in matches
     assert all(np.isfinite(r["team_return"]) and 0 <= r["success"] <= 1 for r in rows)
+    linked = tiny_run.parent / "renamed-s4"  # scored under one name, reported under another
+    linked.symlink_to(tiny_run)
+    again = contest_results(linked, episodes=1)  # from the cache
+    assert {(r["run"], r["group"]) for r in again} == {("renamed-s4", "renamed")}
+    assert [r["team_return"] for r in again] == [r["team_return"] for r in rows]
 
 
 def test_intervals_over_seeds_come_from_scipy_bootstrap():

@@ -76,13 +76,19 @@ def contest_results(run: Path, episodes: int) -> list[dict[str, Any]]:
             rows.append(_row(run, "greedy_pursuit vs its target", TRAINING, target, evasive))
         return rows
 
-    return cached_json(cache, key, compute, "rows")
+    # Named as the run is now: a folder renamed, or linked under another name, since it
+    # was scored is reported (and grouped over seeds) under the name it is given.
+    return [{**r, **_names(run)} for r in cached_json(cache, key, compute, "rows")]
+
+
+def _names(run: Path) -> dict[str, str]:
+    """A run's label and its group over seeds (the name without ``-sSEED``)."""
+    return {"run": run.name, "group": re.sub(r"-s\d+$", "", run.name)}
 
 
 def _row(run: Path, match: str, world: str, learned: dict, scripted: dict) -> dict[str, Any]:
     return {
-        "run": run.name,
-        "group": re.sub(r"-s\d+$", "", run.name),
+        **_names(run),
         "match": match,
         "layouts": world,
         "success": learned["success_rate"],

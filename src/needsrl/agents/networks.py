@@ -138,7 +138,9 @@ class ClippedNormal(Normal):
     past the edge, though any point past the edge gives the same action: the mean drifts
     out of the box and stays there (the collapse of BENCHMARKS.md, issue 9). The tail
     mass's gradient fades as the mean moves past the bound (Fujita & Maeda, 2018, "Clipped
-    Action Policy Gradient"). ``entropy`` stays the Gaussian's.
+    Action Policy Gradient"), which an unbounded mean (``actor_mean: linear``) can do; a
+    tanh-bounded one never passes it, so there the pull toward the edge does not fade.
+    ``entropy`` stays the Gaussian's.
     """
 
     def log_prob(self, value: torch.Tensor) -> torch.Tensor:

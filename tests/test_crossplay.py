@@ -69,6 +69,9 @@ def test_the_matrix_fills_every_pair_caches_it_and_groups_by_variant(sweep, monk
     (sweep / "crossplay.json").write_text('{"a-s1 | a-s1": {"st')  # torn: scored again
     monkeypatch.setattr(crossplay, "evaluate_run", evaluate_run)
     assert crossplay.crossplay_matrix(sweep, episodes=2, progress=False) == rows
+    cache["a-s1 | b-s2"] = "not a pair"  # a foreign entry: that pair is scored again
+    (sweep / "crossplay.json").write_text(json.dumps(cache))
+    assert crossplay.crossplay_matrix(sweep, episodes=2, progress=False) == rows
     assert len(json.loads((sweep / "crossplay.json").read_text())) == 4
 
 

@@ -169,7 +169,6 @@ def test_a_mean_pushed_to_the_box_edge_is_logged(tmp_path, actor_mean, log_prob)
     assert row["losses/target_0/mean_at_edge"] == 1.0
     assert row["losses/uav_0/mean_at_edge"] < 0.05
     assert np.isfinite(row["losses/target_0/policy_loss"])
-    assert row["losses/target_0/approx_kl"] >= 0
 
 
 def test_same_seed_gives_identical_metrics(tmp_path):

@@ -134,4 +134,10 @@ def test_ppo_config_refuses_bad_settings_by_name():
             action_space=env.action_space(UAV),
             model_config={"agent": {"needs_mode": "most"}, "team": True},
         )
+    with pytest.raises(InputError, match="agent.action_log_prob"):
+        NeedsRLModule(
+            observation_space=env.observation_space(UAV),
+            action_space=env.action_space(UAV),
+            model_config={"agent": {"action_log_prob": "clipped"}, "team": True},
+        )
     env.close()

@@ -333,6 +333,8 @@ def run_jobs(jobs: list[Job], workers: int, progress: bool = True) -> dict[str, 
             futures = {pool.submit(fn, *args): label for label, fn, args in jobs}
             for future in pool.as_completed():  # Ctrl-C, or a job's: the pool stops
                 err = future.exception()
+                if err is None and future.result() is None:
+                    continue  # never run: the pool was stopping (a KeyboardInterrupt follows)
                 done(futures[future], None if err else future.result(), err)
     raise_failures(errors, len(jobs), "jobs")
     return results

@@ -77,7 +77,8 @@ def crossplay_matrix(
         key = f"{team.name} | {target.name}"
         stamp = [episodes, stamps[team.name], stamps[target.name]]
         hit = cache.get(key)
-        if hit is None or hit.get("stamp") != stamp:
+        valid = isinstance(hit, dict) and all(m in hit for m in METRICS)
+        if not valid or hit.get("stamp") != stamp:
             result = evaluate_run(team, episodes, target_from=target)
             hit = {"stamp": stamp, **{m: result[m] for m in METRICS}}
             cache[key] = hit

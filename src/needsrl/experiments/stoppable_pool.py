@@ -7,7 +7,8 @@ things a plain :class:`~concurrent.futures.ProcessPoolExecutor` gets wrong here:
   job cannot be cancelled: without the pool's stop event, a sweep stopped by SIGINT to
   its process group went on with the runs queued next.
 - A SIGINT sent to the parent alone never reaches the workers: a job that checks
-  :func:`stop_requested` between its steps stops too.
+  :func:`stop_requested` between its steps stops too (needsrl's training does; a job that
+  does not, such as a BenchMARL run or an evaluation, runs to its end first).
 - A second Ctrl-C that interrupted the pool's shutdown left it half shut (its manager
   thread died on a closed pipe, the idle workers waited for work forever, and the sweep
   hung at exit): once stopping, the parent ignores SIGINT until the pool is shut.
@@ -110,6 +111,7 @@ class StoppablePool:
         return self
 
     def __exit__(self, kind: type[BaseException] | None, *_: Any) -> None:
+        self._stopping = True  # no SIGINT breaks the shutdown, whichever way it goes
         try:
             if kind is None:
                 self.executor.shutdown(wait=True)

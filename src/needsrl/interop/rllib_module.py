@@ -72,6 +72,15 @@ def make_rllib_env(env_config: dict[str, Any]) -> ParallelPettingZooEnv:
 register_env(ENV_NAME, make_rllib_env)
 
 
+def _check_under_rllib(name: str, agent: AgentConfig) -> None:
+    """Refuse what RLlib cannot train: it scores actions with its own diagonal Gaussian."""
+    if agent.action_log_prob != "density":
+        raise InputError(
+            f"{name}.action_log_prob: got {agent.action_log_prob!r}; allowed under RLlib: "
+            "'density' (RLlib's diagonal Gaussian scores the actions)"
+        )
+
+
 class NeedsRLModule(TorchRLModule, ValueFunctionAPI):
     """One robot's :class:`RobotNetwork` as a stateful RLModule (LSTM ``h``, ``c``).
 
@@ -85,6 +94,7 @@ class NeedsRLModule(TorchRLModule, ValueFunctionAPI):
     def setup(self) -> None:
         cfg = self.model_config
         self.agent_config = from_dict(AgentConfig, dict(cfg.get("agent", {})), "agent.")
+        _check_under_rllib("agent", self.agent_config)
         self.net = RobotNetwork(self.observation_space, self.agent_config, bool(cfg["team"]))
 
     def get_initial_state(self) -> dict[str, np.ndarray]:
@@ -220,12 +230,8 @@ def ppo_config(
     if target_policy is not None:
         env_overrides["target_policy"] = target_policy
     configs = {True: team_agent or AgentConfig(), False: target_agent or AgentConfig()}
-    for name, agent in (("team_agent", configs[True]), ("target_agent", configs[False])):
-        if agent.action_log_prob != "density":  # RLlib scores actions with its own Gaussian
-            raise InputError(
-                f"{name}.action_log_prob: got {agent.action_log_prob!r}; allowed under RLlib: "
-                "'density' (RLlib's diagonal Gaussian scores the actions)"
-            )
+    _check_under_rllib("team_agent", configs[True])
+    _check_under_rllib("target_agent", configs[False])
     probe = needsrl.make_env(env, target_policy=target_policy)
     agents = list(probe.possible_agents)
     spaces = observation_spaces(env, agents)

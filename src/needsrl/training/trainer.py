@@ -381,9 +381,11 @@ class Trainer:
             if self.update % cfg.checkpoint_every != 0:
                 self.checkpoint()
         finally:
-            signal.signal(signal.SIGINT, previous)
-            bar.close()
-            self.logger.close()
+            try:  # under this run's handler: a Ctrl-C here cannot raise inside TensorBoard
+                bar.close()
+                self.logger.close()
+            finally:
+                signal.signal(signal.SIGINT, previous)
         return history
 
     def close(self) -> None:

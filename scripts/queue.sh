@@ -1,16 +1,18 @@
 #!/usr/bin/env bash
-# The long runs behind issues 9-11, one after another; each step resumes where it stopped.
+# The long runs behind issues 9-11; each step resumes where it stopped.
 # Start it detached so that Ctrl-C reaches its process group:
 #   setsid nohup scripts/queue.sh > queue.log 2>&1 &   ...   kill -INT -- -PGID
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BIN=${BIN:-.venv/bin}
-$BIN/needsrl sweep specs/target_mean.yaml --out results/target_mean --workers 2 --quiet  # issue 9
-$BIN/needsrl sweep specs/selfplay.yaml --out results/selfplay --workers 2 --quiet  # issue 9
-# Issue 9: the targets of results/selfplay collapse too; does the clipped-action
-# log-probability stop that (tanh mean, then linear)? BENCHMARKS.md says what each showed.
-$BIN/needsrl sweep specs/target_clipped.yaml --out results/target_clipped --workers 2 --quiet
-$BIN/needsrl sweep specs/target_capg.yaml --out results/target_capg --workers 2 --quiet
+sweep() { $BIN/needsrl sweep "specs/$1.yaml" --out "results/$1" --workers 1 --quiet; }
+# Issue 9, two lanes side by side (one core each). Lane 1: does the clipped-action
+# log-probability keep the self-play target from collapsing (tanh mean, then linear)?
+# Lane 2: the default config where seeing is hard. BENCHMARKS.md says what each showed.
+(sweep target_mean && sweep selfplay && sweep target_clipped && sweep target_capg) &
+lane1=$!
+sweep occluded
+wait $lane1
 # Issue 10: results/target_mean showed that an unbounded mean does not keep the learned
 # target from collapsing (BENCHMARKS.md), so Fig. 4 resumes in the default config.
 $BIN/needsrl reproduce fig4 --out results/fig4 --workers 2 --quiet

@@ -271,12 +271,15 @@ def test_a_resume_with_a_larger_budget_keeps_its_checkpoints_usable(tmp_path):
 
 def test_a_frozen_target_must_match_this_runs_env_and_target_agent(tmp_path):
     _run(small(), tmp_path / "source")
-    other = apply_overrides(
-        small(target="frozen", target_checkpoint=str(tmp_path / "source")),
-        {"target_agent.detach_needs": False},
-    )
-    with pytest.raises(ValueError, match="target_agent.detach_needs"):
+    frozen = small(target="frozen", target_checkpoint=str(tmp_path / "source"))
+    other = apply_overrides(frozen, {"target_agent.actor_mean": "linear"})
+    with pytest.raises(ValueError, match="target_agent.actor_mean"):
         Trainer(other, tmp_path / "frozen")
+    # How the frozen target learned does not change what it does: a run may differ there.
+    learned_otherwise = apply_overrides(
+        frozen, {"target_agent.action_log_prob": "clipped", "target_agent.detach_needs": False}
+    )
+    Trainer(learned_otherwise, tmp_path / "frozen").close()
 
 
 def test_a_config_from_a_larger_machine_still_loads():

@@ -9,6 +9,9 @@ from needsrl.configs import check, check_finite
 NEEDS_MODES = ("all", "own", "others", "none", "fixed_own", "fixed_others")
 ACTOR_MEANS = ("tanh", "linear")
 ACTION_LOG_PROBS = ("density", "clipped")
+LEARNING_ONLY = ("init_log_std", "huber_delta", "detach_needs", "action_log_prob")
+"""AgentConfig fields that shape only how a network learns, not what a trained one does:
+a frozen network may have been trained with other values."""
 
 
 @dataclass(frozen=True)

@@ -7,6 +7,7 @@ from typing import Any
 
 import torch
 
+from needsrl.agents.config import LEARNING_ONLY
 from needsrl.configs import InputError, to_dict, write_atomic
 from needsrl.training.config import RESUMABLE, TrainConfig
 from needsrl.world.config import TARGET
@@ -132,7 +133,8 @@ def read_resume(out: Path, cfg: TrainConfig) -> dict[str, Any]:
 
 def read_frozen(cfg: TrainConfig) -> dict[str, Any]:
     """The checkpoint whose target network plays a frozen target: it must hold one, for
-    this version, the same env and the same target_agent as this run."""
+    this version, the same env and the same target_agent as this run, but for the fields
+    that only shaped how that target learned (``LEARNING_ONLY``)."""
     frozen = load_checkpoint(cfg.target_checkpoint)
     if TARGET not in frozen["networks"]:
         raise InputError(
@@ -147,5 +149,6 @@ def read_frozen(cfg: TrainConfig) -> dict[str, Any]:
         mine,
         f"target_checkpoint {cfg.target_checkpoint}",
         "this run's env and target_agent",
+        ignore=tuple(f"target_agent.{f}" for f in LEARNING_ONLY),
     )
     return frozen

@@ -18,7 +18,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from needsrl.cli.main import main
 from needsrl.configs import InputError, check
 from needsrl.env.vector import VectorTrackingEnv
-from needsrl.experiments import baselines
+from needsrl.experiments import baselines, baselines_scores
 from needsrl.experiments.episodes import play_episodes
 from needsrl.interop.benchmarl_eval import (
     BenchmarlActor,
@@ -261,7 +261,7 @@ def test_reproduce_baselines_quick_writes_the_report_and_resumes(tmp_path, monke
     for name in ("baselines.md", "baselines.json", "curves.png"):
         assert (out / name).stat().st_size > 0, name
     result = json.loads((out / "baselines.json").read_text())
-    assert set(result["summary"]) == {*baselines.TARGETS, baselines.TEAM}
+    assert set(result["summary"]) == {*baselines_scores.TARGETS, baselines_scores.TEAM}
     for methods in result["summary"].values():
         assert set(methods) == set(baselines.METHODS)
         for stats in methods.values():
@@ -279,8 +279,9 @@ def test_reproduce_baselines_quick_writes_the_report_and_resumes(tmp_path, monke
     def fail(*a, **k):
         pytest.fail("trained or evaluated again")
 
-    for name in ("train_benchmarl", "evaluate_run", "play_episodes"):
-        monkeypatch.setattr(baselines, name, fail)
+    monkeypatch.setattr(baselines, "train_benchmarl", fail)
+    for name in ("evaluate_run", "play_episodes"):
+        monkeypatch.setattr(baselines_scores, name, fail)
     metrics = out / "needsrl" / "base-s0" / "metrics.jsonl"
     before = metrics.read_text()
     assert main([*args, "--workers", "1", "--quiet"]) == 0

@@ -22,9 +22,10 @@ Design (the comparison's rules; ``baselines.md`` repeats them):
 - **Scores on opponents none of them trained against.** Each run's *final* team (the
   networks at the end of training for every method: needsrl's ``checkpoint.pt``, not the
   ``best.pt`` its default config still selects, so that no method gets a selection the
-  others lack) against the scripted targets :data:`TARGETS`, and each run's learned target
-  against the scripted :data:`TEAM`; ``episodes`` episodes each on needsrl's evaluation
-  worlds (``EVAL_SEED`` on, via ``play_episodes``, mean actions). Per method: the mean over
+  others lack) against the scripted targets (``baselines_scores.TARGETS``), and each run's
+  learned target against the scripted ``baselines_scores.TEAM``; ``episodes`` episodes
+  each on needsrl's evaluation worlds (``EVAL_SEED`` on, via ``play_episodes``, mean
+  actions). Per method: the mean over
   seeds, its 95% bootstrap interval (``claims.interval``), every seed listed.
 - **Learning curves** (``curves.png``): the team's return per episode (UAV + UGV) against
   env-steps, each method against its own learning target (needsrl: ``charts/team_return``;
@@ -52,10 +53,13 @@ from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
-from needsrl.configs import InputError, apply_overrides, cached_json, check, to_dict
-from needsrl.env.vector import VectorTrackingEnv
-from needsrl.experiments.episodes import JointActor, ScriptedTeam, one_torch_thread, play_episodes
-from needsrl.experiments.evaluate import EVAL_SEED, evaluate_run, load_run
+from needsrl.configs import InputError, apply_overrides, check, to_dict
+from needsrl.experiments.baselines_scores import (
+    POLICY_FILE,
+    evaluate_benchmarl,
+    evaluate_needsrl,
+)
+from needsrl.experiments.episodes import one_torch_thread
 from needsrl.experiments.fig4 import QUICK as FIG4_QUICK
 from needsrl.experiments.fig4 import read_curves
 from needsrl.experiments.stoppable_pool import StoppablePool
@@ -68,19 +72,12 @@ from needsrl.experiments.sweep import (
 )
 from needsrl.training.checkpoint import load_checkpoint
 from needsrl.training.config import TrainConfig
-from needsrl.world.config import TARGET
 
 METHODS = ("needsrl", "ippo", "mappo")
 """The compared methods: needsrl's trainer, then BenchMARL's algorithms."""
 BENCHMARL_METHODS = ("ippo", "mappo")
 DEFAULT_ENV_STEPS = 300_000
 DEFAULT_SEEDS = (0, 1, 2)
-TARGETS = ("evasive", "to_destination", "random_walk")
-"""The scripted targets each run's team meets (none trained against them)."""
-TEAM = "greedy_pursuit"
-"""The scripted team each run's learned target meets."""
-EVAL_ENVS = 25
-"""Worlds per evaluation batch (``evaluate_run``'s default)."""
 NEEDSRL_BASE = {"sparring_fraction": 0.0}
 """needsrl's overrides of the default TrainConfig: pure self-play, as BenchMARL's."""
 
@@ -111,8 +108,6 @@ QUICK_BATCH = benchmarl_batch(apply_overrides(TrainConfig(), QUICK_NEEDSRL))
 QUICK_ENV_STEPS = 2 * 20 * 2
 """``--quick``'s env-steps per run: two updates of every method."""
 QUICK_EPISODES = 2
-POLICY_FILE = "policies.pt"
-EVAL_FILE = "baselines_eval.json"
 LOG_FILE = "benchmarl.log"
 """A BenchMARL run's own console output (its progress bar, TorchRL's messages), kept in its folder."""
 Job = tuple[str, Callable[..., Any], tuple]
@@ -224,82 +219,6 @@ def train_needsrl(spec: dict, folder: str) -> dict[str, Any]:
     """Train (or resume) the needsrl sweep, its runs one after another; a pool job."""
     rows = run_sweep(SweepSpec(**spec), folder, workers=1, progress=False)
     return {"finished": sum(r["finished"] for r in rows)}
-
-
-def _scores(summary: dict[str, Any]) -> dict[str, float]:
-    out = {k: summary[k] for k in ("success_rate", "tracked_fraction", "team_return")}
-    if TARGET in summary["returns"]:  # the learned target played
-        out["target_return"] = summary["returns"][TARGET]
-    return out
-
-
-def _cached(folder: Path, key: dict, compute: Callable[[], dict]) -> dict[str, Any]:
-    return cached_json(folder / EVAL_FILE, key, compute, "record")
-
-
-def _eval_key(episodes: int, run: str) -> dict[str, Any]:
-    return {
-        "episodes": episodes,
-        "seed": EVAL_SEED,
-        "targets": list(TARGETS),
-        "team": TEAM,
-        "run": run,
-    }
-
-
-def evaluate_needsrl(run: str, episodes: int) -> dict[str, Any]:
-    """A needsrl run's final team against :data:`TARGETS`, its target against :data:`TEAM`."""
-    folder = Path(run)
-    counters = load_run(folder)[1]["counters"]
-
-    def compute() -> dict[str, Any]:
-        n = min(EVAL_ENVS, episodes)
-        out = {t: _scores(evaluate_run(folder, episodes, target=t, num_envs=n)) for t in TARGETS}
-        out[TEAM] = _scores(evaluate_run(folder, episodes, team=TEAM, num_envs=n))
-        return {
-            "evaluations": out,
-            "env_steps": counters["env_steps"],
-            "train_minutes": counters["elapsed"] / 60,
-        }
-
-    key = _eval_key(episodes, f"{counters['env_steps']}@{counters['update']}")
-    return _cached(folder, key, compute)
-
-
-def evaluate_benchmarl(folder: str, episodes: int) -> dict[str, Any]:
-    """A BenchMARL run's saved team against :data:`TARGETS`, its target against :data:`TEAM`."""
-    from needsrl.interop.benchmarl_eval import (
-        TARGET_GROUP,
-        BenchmarlActor,
-        load_experiment,
-        read_policies,
-    )
-    from needsrl.interop.benchmarl_task import TEAM_GROUPS, env_config
-
-    path = Path(folder)
-    saved = read_policies(path / POLICY_FILE)
-
-    def compute() -> dict[str, Any]:
-        experiment = load_experiment(path / POLICY_FILE)
-        config = env_config(saved["settings"]["env"])
-        plays = [(t, t, BenchmarlActor(experiment, TEAM_GROUPS)) for t in TARGETS]
-        team = JointActor(ScriptedTeam(TEAM), BenchmarlActor(experiment, [TARGET_GROUP]))
-        out = {}
-        for name, scripted, actor in [*plays, (TEAM, None, team)]:
-            env = VectorTrackingEnv(
-                config, min(EVAL_ENVS, episodes), target_policy=scripted, autoreset=False
-            )
-            try:
-                out[name] = _scores(play_episodes(env, episodes, actor, EVAL_SEED).summary())
-            finally:
-                env.close()
-        return {
-            "evaluations": out,
-            "env_steps": saved["total_frames"],
-            "train_minutes": saved["meta"]["train_seconds"] / 60,
-        }
-
-    return _cached(path, _eval_key(episodes, saved["meta"]["run_id"]), compute)
 
 
 def run_jobs(jobs: list[Job], workers: int, progress: bool = True) -> dict[str, Any]:

@@ -11,7 +11,8 @@ from typing import Any
 import numpy as np
 
 from needsrl.configs import write_text_atomic
-from needsrl.experiments.baselines import METHODS, TARGETS, TEAM
+from needsrl.experiments.baselines import METHODS
+from needsrl.experiments.baselines_scores import TARGETS, TEAM
 from needsrl.experiments.claims import final_return, interval, sample_mean
 from needsrl.experiments.evaluate import EVAL_SEED
 from needsrl.experiments.fig4 import seed_band

@@ -11,6 +11,7 @@ from needsrl.cli.main import main
 from needsrl.experiments import fig4
 from needsrl.experiments.claims import (
     INCONCLUSIVE,
+    MIN_SEEDS,
     NOT_REPRODUCED,
     REPRODUCED,
     fig4_claims,
@@ -48,6 +49,19 @@ def test_the_claims_hold_where_the_data_says_so():
     }
     claims = fig4_claims(curves, success)
     assert [c.verdict for c in claims] == [REPRODUCED] * 5, claims
+
+
+def test_too_few_seeds_give_no_verdict_even_where_the_seeds_agree():
+    curves = _curves(
+        {"all": 50.0, "own": 30.0, "others": 25.0, "none": 5.0},
+        {"all": 1.0, "own": 0.5, "others": 0.2, "none": 0.5},
+        seeds=MIN_SEEDS - 1,
+    )
+    success = {"all": [1.0, 1.0], "own": [0.9, 0.95], "others": [0.5, 0.6], "none": [0.1, 0.1]}
+    claims = fig4_claims(curves, success)
+    assert [c.verdict for c in claims] == [INCONCLUSIVE] * 5, claims
+    assert all(f"a verdict needs at least {MIN_SEEDS}" in c.statistic for c in claims)
+    assert claims[0].low > 0 and claims[4].low > 0  # the intervals alone would have said yes
 
 
 def test_the_claims_fail_where_the_data_says_otherwise():

@@ -4,7 +4,10 @@ Every interval is a 95% percentile bootstrap over seeds (``scipy.stats.bootstrap
 mean, or of a difference between two variants' means (independent seeds). A verdict is
 ``reproduced`` when the interval lies on the claim's side of zero (or of the threshold),
 ``not reproduced`` when it lies wholly on the other side, and ``inconclusive`` otherwise:
-with 5 seeds an interval is wide, and it says so.
+with 5 seeds an interval is wide, and it says so. With fewer than ``MIN_SEEDS`` seeds in
+any variant every verdict is ``inconclusive``: the percentile interval of a difference
+lies on one side of zero whenever one variant's seeds all beat the other's, and with two
+exchangeable seeds each that happens by chance one time in six (with three, one in twenty).
 
 Definitions (the paper states the claims in words only; these are ours):
 
@@ -20,7 +23,7 @@ Definitions (the paper states the claims in words only; these are ours):
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -30,6 +33,8 @@ FINAL_FRACTION = 0.1
 """The tail of a curve whose mean is its final return."""
 SMOOTH = 10
 """Updates in the moving average used to find when a curve reaches the threshold."""
+MIN_SEEDS = 3
+"""Seeds per variant below which no claim gets a verdict (the module doc says why)."""
 REPRODUCED, NOT_REPRODUCED, INCONCLUSIVE = "reproduced", "not reproduced", "inconclusive"
 
 
@@ -121,6 +126,18 @@ def fig4_claims(
     for v in ("all", "own", "others", "none"):
         if v not in curves or v not in success:
             raise ValueError(f"fig4_claims: no runs of variant {v!r}")
+    claims = _measure(curves, success)
+    seeds = min(len(runs) for runs in [*curves.values(), *success.values()])
+    if seeds >= MIN_SEEDS:
+        return claims
+    note = f" ({seeds} seeds a variant: a verdict needs at least {MIN_SEEDS})"
+    return [replace(c, statistic=c.statistic + note, verdict=INCONCLUSIVE) for c in claims]
+
+
+def _measure(
+    curves: dict[str, list[tuple[np.ndarray, np.ndarray]]],
+    success: dict[str, list[float]],
+) -> list[Claim]:
     final = {v: [final_return(r) for _, r in runs] for v, runs in curves.items()}
     start = float(np.mean([r[0] for runs in curves.values() for _, r in runs]))
     tau = start + 0.9 * (np.mean(final["all"]) - start)

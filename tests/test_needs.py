@@ -491,6 +491,26 @@ def test_needs_model_rewards_eq6_eq7():
     np.testing.assert_allclose(step.rewards, [[-0.875, 0.625, -1.5], [1.0, -2.0, 0.0]])
 
 
+def test_the_target_may_negate_only_the_teams_tracking_terms():
+    import dataclasses
+
+    cfg = dataclasses.replace(HAND_CONFIG, target_zero_sum="tracking")
+    inputs, _ = hand_batch()
+    total, tracking = NeedsModel(HAND_CONFIG)(**inputs), NeedsModel(cfg)(**inputs)
+    n = tracking.needs
+    w = [cfg.uav.need_weights, cfg.ugv.need_weights, cfg.target.need_weights]
+    np.testing.assert_allclose(tracking.needs, total.needs)
+    np.testing.assert_allclose(tracking.rewards[:, :2], total.rewards[:, :2])  # the team's
+    for b in range(2):
+        own = sum(w[2][k] * n[b, 2, k] for k in range(3))
+        team_growth = w[0][2] * n[b, 0, 2] + w[1][2] * n[b, 1, 2]
+        assert tracking.rewards[b, 2] == pytest.approx(-team_growth + own)
+    # World 0's UAV has a hazard near (N_E = -1): the full zero-sum term carries it.
+    assert total.rewards[0, 2] != pytest.approx(tracking.rewards[0, 2])
+    with pytest.raises(ValueError, match="target_zero_sum"):
+        dataclasses.replace(HAND_CONFIG, target_zero_sum="growth")
+
+
 def test_needs_model_in_contact():
     inputs, _ = hand_batch()
     step = NeedsModel(HAND_CONFIG)(**inputs)

@@ -15,6 +15,8 @@ ROBOTS = (UAV, UGV, TARGET)
 TEAM = (UAV, UGV)
 TARGET_NEEDS = ("paper", "sensed")
 """How the target's relatedness need is computed (``EnvConfig.target_needs``)."""
+TARGET_ZERO_SUM = ("total", "tracking")
+"""What the target's reward negates (``EnvConfig.target_zero_sum``)."""
 SCENARIOS = ("paper", "occluded")
 """The UAV's sight model (``EnvConfig.scenario``)."""
 SCENARIO_PRESETS: dict[str, dict[str, Any]] = {
@@ -157,6 +159,8 @@ class EnvConfig:
     """Floor added to every weighted deficit before normalising need shares."""
     target_needs: str = "paper"
     """The target's relatedness need N_R_T (Eq. 4): paper (from the team's true distances and views, so it tells the target where the unseen UAV is) or sensed (each pursuer's term from what the target's own camera sees, -1 for one it does not see)."""
+    target_zero_sum: str = "total"
+    """What the target's reward negates: total (Eq. 7's -r_total, the team's whole reward) or tracking (only the team's growth terms, epsilon_1 N_G_A + epsilon_2 N_G_G, which the target's moves decide; the team's own existence and relatedness terms, whose noise otherwise swamps the target's other needs, stay out: BENCHMARKS.md, issue 9)."""
     target_knows_pursuers: bool = False
     """Privileged, for measuring only: the target's vector also holds UAV's and UGV's offsets (spaces.PURSUERS_VECTOR), to tell how much its narrow camera limits its evasion (BENCHMARKS.md)."""
     target_policy: str | None = None
@@ -257,6 +261,12 @@ class EnvConfig:
             "target_needs",
             f"one of {TARGET_NEEDS}",
             self.target_needs,
+        )
+        check(
+            self.target_zero_sum in TARGET_ZERO_SUM,
+            "target_zero_sum",
+            f"one of {TARGET_ZERO_SUM}",
+            self.target_zero_sum,
         )
         if self.target_policy is not None:
             from needsrl.policies import POLICIES  # local: policies import this module

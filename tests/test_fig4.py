@@ -16,6 +16,7 @@ from needsrl.experiments.claims import (
     REPRODUCED,
     fig4_claims,
     steps_to,
+    t_interval,
 )
 
 STEPS = np.arange(1, 101) * 1000.0
@@ -62,6 +63,17 @@ def test_too_few_seeds_give_no_verdict_even_where_the_seeds_agree():
     assert [c.verdict for c in claims] == [INCONCLUSIVE] * 5, claims
     assert all(f"a verdict needs at least {MIN_SEEDS}" in c.statistic for c in claims)
     assert claims[0].low > 0 and claims[4].low > 0  # the intervals alone would have said yes
+
+
+def test_the_interval_of_a_difference_keeps_its_level_at_three_seeds():
+    # Two variants with the same mean: a 95% interval should exclude zero ~5% of the time
+    # (a percentile bootstrap does so in ~22% at three seeds each).
+    rng = np.random.default_rng(0)
+    trials = [t_interval(rng.normal(size=3), rng.normal(size=3)) for _ in range(1000)]
+    excluded = np.mean([low > 0 or high < 0 for _, low, high in trials])
+    assert excluded < 0.08, excluded
+    assert t_interval([1.0, 1.0, 1.0], [0.9, 0.95, 0.92])[1] > 0  # one sample without spread
+    assert t_interval([2.0, 2.0]) == (2.0, 2.0, 2.0)
 
 
 def test_the_claims_fail_where_the_data_says_otherwise():

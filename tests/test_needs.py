@@ -494,9 +494,11 @@ def test_needs_model_rewards_eq6_eq7():
 def test_the_target_may_negate_only_the_teams_tracking_terms():
     import dataclasses
 
-    cfg = dataclasses.replace(HAND_CONFIG, target_zero_sum="tracking")
+    ugv = dataclasses.replace(HAND_CONFIG.ugv, need_weights=(1.0, 0.5, 2.0))  # eps_1 != eps_2
+    cfg = dataclasses.replace(HAND_CONFIG, target_zero_sum="tracking", ugv=ugv)
     inputs, _ = hand_batch()
-    total, tracking = NeedsModel(HAND_CONFIG)(**inputs), NeedsModel(cfg)(**inputs)
+    total = NeedsModel(dataclasses.replace(cfg, target_zero_sum="total"))(**inputs)
+    tracking = NeedsModel(cfg)(**inputs)
     n = tracking.needs
     w = [cfg.uav.need_weights, cfg.ugv.need_weights, cfg.target.need_weights]
     np.testing.assert_allclose(tracking.needs, total.needs)

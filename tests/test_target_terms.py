@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from needsrl import EnvConfig
 from needsrl.bench.target_terms import episode_terms
@@ -12,8 +13,9 @@ from needsrl.experiments.evaluate import EVAL_SEED
 from needsrl.world.config import TARGET, TEAM
 
 
-def test_the_terms_add_up_to_the_targets_return_and_the_team_term_to_the_teams():
-    config = EnvConfig(max_steps=12, n_obstacles=9)
+@pytest.mark.parametrize("zero_sum", ["total", "tracking"])
+def test_the_terms_add_up_to_the_targets_return_and_the_team_term_to_the_teams(zero_sum):
+    config = EnvConfig(max_steps=12, n_obstacles=9, target_zero_sum=zero_sum)
     env = VectorTrackingEnv(config, 2, target_policy="evasive", autoreset=False)
     terms = episode_terms(env, ScriptedTeam("greedy_pursuit"), 3)  # two batches, the last cut
     assert terms.shape == (3, 9)
@@ -35,8 +37,11 @@ def test_the_terms_add_up_to_the_targets_return_and_the_team_term_to_the_teams()
     env.close()
     expected = np.array(per_episode[:3])
     np.testing.assert_allclose(terms[:, :4].sum(1), expected[:, 0], atol=1e-9)  # Eq. 7
-    np.testing.assert_allclose(-terms[:, 0], expected[:, 1], atol=1e-9)
-    np.testing.assert_allclose(-terms[:, 0], np.sum([log.returns[a] for a in TEAM], 0))
+    if zero_sum == "total":  # the first term is the negated team return
+        np.testing.assert_allclose(-terms[:, 0], expected[:, 1], atol=1e-9)
+        np.testing.assert_allclose(-terms[:, 0], np.sum([log.returns[a] for a in TEAM], 0))
+    else:  # only the team's growth terms: not its whole return
+        assert np.all(np.abs(-terms[:, 0] - expected[:, 1]) > 1e-6)
     assert np.any(terms[:, 1:4] != 0)
     assert np.all((terms[:, 4:7] >= 0) & (terms[:, 4:7] <= 1))  # fractions of the steps
     assert np.all(terms[:, 5] <= terms[:, 4])  # beside the UGV is near a hazard

@@ -9,6 +9,8 @@ above. The split shows which part of its objective a learned target fails at. Wi
 ``team="self"`` (``--team self``) each run's own learned team plays instead, against the
 run's target and then against every scripted target: whether a script would have done
 better, by the target's own Eq. 7, against the very team the learned target trained with.
+In a world with ``target_zero_sum: tracking`` the first term is the negated sum of the
+team's growth terms only, as in the reward the env gives the target.
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ from needsrl.env.vector import VectorTrackingEnv
 from needsrl.experiments.episodes import JointActor, NetworkActor, ScriptedTeam, play_episodes
 from needsrl.experiments.evaluate import EVAL_SEED, SCRIPTED_TEAMS, load_agents, load_run
 from needsrl.experiments.stats import mean_interval
-from needsrl.world.config import ROBOTS, TARGET, TEAM, UGV, EnvConfig
+from needsrl.world.config import ROBOTS, TARGET, TEAM, UAV, UGV, EnvConfig
 
 TERMS = ("-team return", "mu N_E (existence)", "gamma N_R (relatedness)", "epsilon N_G (growth)")
 """Eq. 7's four terms, in order."""
@@ -49,6 +51,7 @@ def episode_terms(env: VectorTrackingEnv, actor, episodes: int) -> np.ndarray:
     :data:`SLOPE` (meaningful for mean actions of a tanh-mean network only)."""
     config = env.config
     weights = np.asarray(config.target.need_weights, dtype=np.float64)
+    growth_weight = {UAV: config.uav.need_weights[2], UGV: config.ugv.need_weights[2]}
     contact = config.ugv.radius + config.target.radius + config.collision_distance
     per_batch: list[np.ndarray] = []
     totals = np.zeros((env.num_envs, 7))
@@ -57,7 +60,10 @@ def episode_terms(env: VectorTrackingEnv, actor, episodes: int) -> np.ndarray:
     def on_step(e: VectorTrackingEnv, rewards: dict, infos: dict) -> None:
         for b in range(e.num_envs):
             robots = e.robot_needs(b)
-            team = sum(float(robots[a]["reward"]) for a in TEAM)
+            if config.target_zero_sum == "total":
+                team = sum(float(robots[a]["reward"]) for a in TEAM)
+            else:  # tracking: what the env's target reward negates
+                team = sum(growth_weight[a] * float(robots[a]["needs"][2]) for a in TEAM)
             needs = robots[TARGET]["needs"]
             pos = e.world_state(b).positions
             beside = float(np.hypot(*(pos[UGV] - pos[TARGET])) < contact)

@@ -1,13 +1,16 @@
 """The claims of the paper's Fig. 4, each as a measured statistic, an interval and a verdict.
 
-Every interval is a 95% percentile bootstrap over seeds (``scipy.stats.bootstrap``): of a
-mean, or of a difference between two variants' means (independent seeds). A verdict is
-``reproduced`` when the interval lies on the claim's side of zero (or of the threshold),
-``not reproduced`` when it lies wholly on the other side, and ``inconclusive`` otherwise:
-with 5 seeds an interval is wide, and it says so. With fewer than ``MIN_SEEDS`` seeds in
-any variant every verdict is ``inconclusive``: the percentile interval of a difference
-lies on one side of zero whenever one variant's seeds all beat the other's, and with two
-exchangeable seeds each that happens by chance one time in six (with three, one in twenty).
+Every interval is a 95% interval over seeds. For a mean, or a difference between two
+variants' means (independent seeds), it is Student's t (one sample) or Welch's t
+(``scipy.stats.ttest_1samp`` / ``ttest_ind(equal_var=False)``): with 3 to 5 seeds a
+percentile bootstrap is far too narrow (two normal samples of equal mean, 400 trials: its
+interval of the difference excluded zero in 22% of them at 3 seeds each and 12% at 5,
+against the nominal 5%). The spread claim's difference of standard deviations has no t
+interval and keeps the percentile bootstrap (``scipy.stats.bootstrap``), as do the
+figures' bands. A verdict is ``reproduced`` when the interval lies on the claim's side of
+zero (or of the threshold), ``not reproduced`` when it lies wholly on the other side, and
+``inconclusive`` otherwise. With fewer than ``MIN_SEEDS`` seeds in any variant every
+verdict is ``inconclusive``.
 
 Definitions (the paper states the claims in words only; these are ours):
 
@@ -22,6 +25,7 @@ Definitions (the paper states the claims in words only; these are ours):
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, replace
 from typing import Any
@@ -75,13 +79,27 @@ def interval(samples: Sequence[Sequence[float]], statistic: Callable[..., Any]) 
     return value, float(res.confidence_interval.low), float(res.confidence_interval.high)
 
 
+def t_interval(x: Sequence[float], y: Sequence[float] | None = None) -> tuple:
+    """``(value, low, high)``: the mean of ``x`` (or, given ``y``, the difference of the
+    means) and its 95% t interval: Student's for one sample, Welch's for two independent
+    ones. Samples without spread give a point interval."""
+    a = np.asarray(x, dtype=np.float64)
+    b = None if y is None else np.asarray(y, dtype=np.float64)
+    value = float(a.mean() - (0.0 if b is None else b.mean()))
+    if all(len(s) < 2 or np.ptp(s) == 0 for s in ([a] if b is None else [a, b])):
+        return value, value, value
+    with warnings.catch_warnings():  # one sample without spread (every seed 1.0) is fine
+        warnings.filterwarnings("ignore", "Precision loss", RuntimeWarning)
+        if b is None:
+            ci = stats.ttest_1samp(a, 0.0).confidence_interval(0.95)
+        else:
+            ci = stats.ttest_ind(a, b, equal_var=False).confidence_interval(0.95)
+    return value, float(ci.low), float(ci.high)
+
+
 def sample_mean(x: np.ndarray, axis: int = -1) -> np.ndarray:
     """The mean along ``axis``, in the form ``scipy.stats.bootstrap`` vectorises."""
     return x.mean(axis)
-
-
-def _diff(x: np.ndarray, y: np.ndarray, axis: int = -1) -> np.ndarray:
-    return x.mean(axis) - y.mean(axis)
 
 
 def _std_diff(x: np.ndarray, y: np.ndarray, axis: int = -1) -> np.ndarray:
@@ -145,7 +163,7 @@ def _measure(
     others = [v for v in curves if v != "all"]
     out = []
 
-    best = [Claim("", "", *interval((final["all"], final[v]), _diff), "") for v in others]
+    best = [Claim("", "", *t_interval(final["all"], final[v]), "") for v in others]
     w = _worst(best)
     out.append(
         Claim(
@@ -157,7 +175,7 @@ def _measure(
             verdict(w.low, w.high),
         )
     )
-    fast = [Claim("", "", *interval((to_tau[v], to_tau["all"]), _diff), "") for v in others]
+    fast = [Claim("", "", *t_interval(to_tau[v], to_tau["all"]), "") for v in others]
     w = _worst(fast)
     out.append(
         Claim(
@@ -170,7 +188,7 @@ def _measure(
             verdict(w.low, w.high),
         )
     )
-    v, lo, hi = interval((final["none"],), sample_mean)
+    v, lo, hi = t_interval(final["none"])
     out.append(
         Claim(
             "None-Needs fails to converge",
@@ -181,7 +199,7 @@ def _measure(
             verdict(tau - hi, tau - lo),
         )
     )
-    slow = interval((to_tau["others"], to_tau["all"]), _diff)
+    slow = t_interval(to_tau["others"], to_tau["all"])
     spread = interval((final["others"], final["all"]), _std_diff)
     both = [verdict(slow[1], slow[2]), verdict(spread[1], spread[2])]
     joint = (
@@ -200,7 +218,7 @@ def _measure(
             joint,
         )
     )
-    v, lo, hi = interval((success["own"], success["others"]), _diff)
+    v, lo, hi = t_interval(success["own"], success["others"])
     out.append(
         Claim(
             "Own-Needs' mean success is above Others-Needs'",

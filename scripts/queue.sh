@@ -8,8 +8,10 @@ BIN=${BIN:-.venv/bin}
 sweep() { $BIN/needsrl sweep "specs/$1.yaml" --out "results/$1" --workers 1 --quiet; }
 # Issue 9, two lanes side by side (one core each). Lane 1: does the clipped-action
 # log-probability keep the self-play target from collapsing (tanh mean, then linear)?
-# Lane 2: the default config where seeing is hard. BENCHMARKS.md says what each showed.
-(sweep target_mean && sweep selfplay && sweep target_clipped && sweep target_capg) &
+# Then: can the target's PPO learn against a team that stands still? Lane 2: the default
+# config where seeing is hard. BENCHMARKS.md says what each showed.
+(sweep target_mean && sweep selfplay && sweep target_clipped && sweep target_capg &&
+  sweep target_vs_script) &
 lane1=$!
 sweep occluded
 wait $lane1

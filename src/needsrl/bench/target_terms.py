@@ -25,7 +25,8 @@ from needsrl.env.vector import VectorTrackingEnv
 from needsrl.experiments.episodes import JointActor, NetworkActor, ScriptedTeam, play_episodes
 from needsrl.experiments.evaluate import EVAL_SEED, SCRIPTED_TEAMS, load_agents, load_run
 from needsrl.experiments.stats import mean_interval
-from needsrl.world.config import ROBOTS, TARGET, TEAM, UAV, UGV, EnvConfig
+from needsrl.needs.erg import zero_sum_term
+from needsrl.world.config import ROBOTS, TARGET, TEAM, UGV, EnvConfig
 
 TERMS = ("-team return", "mu N_E (existence)", "gamma N_R (relatedness)", "epsilon N_G (growth)")
 """Eq. 7's four terms, in order."""
@@ -51,7 +52,7 @@ def episode_terms(env: VectorTrackingEnv, actor, episodes: int) -> np.ndarray:
     :data:`SLOPE` (meaningful for mean actions of a tanh-mean network only)."""
     config = env.config
     weights = np.asarray(config.target.need_weights, dtype=np.float64)
-    growth_weight = {UAV: config.uav.need_weights[2], UGV: config.ugv.need_weights[2]}
+    team_weights = np.array([config.uav.need_weights, config.ugv.need_weights])
     contact = config.ugv.radius + config.target.radius + config.collision_distance
     per_batch: list[np.ndarray] = []
     totals = np.zeros((env.num_envs, 7))
@@ -60,10 +61,14 @@ def episode_terms(env: VectorTrackingEnv, actor, episodes: int) -> np.ndarray:
     def on_step(e: VectorTrackingEnv, rewards: dict, infos: dict) -> None:
         for b in range(e.num_envs):
             robots = e.robot_needs(b)
-            if config.target_zero_sum == "total":
-                team = sum(float(robots[a]["reward"]) for a in TEAM)
-            else:  # tracking: what the env's target reward negates
-                team = sum(growth_weight[a] * float(robots[a]["needs"][2]) for a in TEAM)
+            team = float(  # what the env's target reward negates
+                zero_sum_term(
+                    np.array([robots[a]["reward"] for a in TEAM]),
+                    np.array([robots[a]["needs"] for a in TEAM]),
+                    team_weights,
+                    config.target_zero_sum,
+                )
+            )
             needs = robots[TARGET]["needs"]
             pos = e.world_state(b).positions
             beside = float(np.hypot(*(pos[UGV] - pos[TARGET])) < contact)

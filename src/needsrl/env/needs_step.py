@@ -100,10 +100,9 @@ class NeedsModel:
         rewards = erg.needs_reward(needs, self.weights)
         # Eq. 7: the target's reward also carries the negated team total (or, with
         # target_zero_sum: tracking, only the team's growth terms).
-        if cfg.target_zero_sum == "total":
-            team_total = rewards[:, 0] + rewards[:, 1]
-        else:
-            team_total = (needs[:, :2, 2] * self.weights[:2, 2]).sum(-1)
+        team_total = erg.zero_sum_term(
+            rewards[:, :2], needs[:, :2], self.weights[:2], cfg.target_zero_sum
+        )
         rewards[:, 2] = erg.target_reward(team_total, needs[:, 2], self.weights[2])
         return NeedsStep(
             needs=needs,

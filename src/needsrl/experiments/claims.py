@@ -10,7 +10,8 @@ interval and keeps the percentile bootstrap (``scipy.stats.bootstrap``), as do t
 figures' bands. A verdict is ``reproduced`` when the interval lies on the claim's side of
 zero (or of the threshold), ``not reproduced`` when it lies wholly on the other side, and
 ``inconclusive`` otherwise. With fewer than ``MIN_SEEDS`` seeds in any variant every
-verdict is ``inconclusive``.
+verdict is ``inconclusive``: a t interval from two seeds rests on one degree of freedom
+and on the seeds being normal, which two values cannot check.
 
 Definitions (the paper states the claims in words only; these are ours):
 

@@ -123,6 +123,17 @@ def needs_reward(needs: np.ndarray, weights: np.ndarray) -> np.ndarray:
     return (np.asarray(needs, dtype=np.float64) * np.asarray(weights, dtype=np.float64)).sum(-1)
 
 
+def zero_sum_term(
+    team_rewards: np.ndarray, team_needs: np.ndarray, team_weights: np.ndarray, mode: str
+) -> np.ndarray:
+    """What the target's reward negates (``EnvConfig.target_zero_sum``), from the team
+    robots' rewards ``[..., 2]``, needs and weights ``[..., 2, 3]``: ``total``, Eq. 7's
+    ``r_A + r_G``; ``tracking``, their growth terms only, ``epsilon_1 N_G_A + epsilon_2 N_G_G``."""
+    if mode == "total":
+        return np.asarray(team_rewards, dtype=np.float64).sum(-1)
+    return (np.asarray(team_needs)[..., 2] * np.asarray(team_weights)[..., 2]).sum(-1)
+
+
 def target_reward(team_total: ArrayLike, needs: np.ndarray, weights: np.ndarray) -> np.ndarray:
     """Eq. 7: ``r_T = -r_total + mu_3 N_E_T + gamma_3 N_R_T + epsilon_3 N_G_T``.
 

@@ -202,14 +202,20 @@ def test_bench_contest_scores_every_match_on_every_layout_family(tiny_run):
     assert [r["team_return"] for r in again] == [r["team_return"] for r in rows]
 
 
-def test_intervals_over_seeds_come_from_scipy_bootstrap():
+def test_intervals_over_seeds_are_students_t():
     from needsrl.experiments.stats import mean_interval
 
     text = mean_interval([1.0, 2.0, 3.0, 10.0])
     mean, low, high = (
         float(x) for x in text.replace("[", "").replace("]", "").replace(",", "").split()
     )
-    assert mean == 4.0 and 1.0 <= low < mean < high <= 10.0
+    # Student's t at 3 degrees of freedom: 4 +- 3.182 * 4.083 / 2, wider than the sample's
+    # range, which a percentile bootstrap can never leave.
+    assert (
+        mean == 4.0
+        and low == pytest.approx(-2.50, abs=0.01)
+        and high == pytest.approx(10.50, abs=0.01)
+    )
     assert mean_interval([5.0]) == "5.00"
     assert mean_interval([2.0, 2.0]) == "2.00 [2.00, 2.00]"
 

@@ -8,7 +8,7 @@ scores on the same episodes stand beside them as the yardstick. All episodes use
 evaluation seeds (``EVAL_SEED`` on): no run trained or was selected on them, and best.pt is
 not used (it is selected against ``select_target``, one of the targets here), so every
 number is of the last networks. Runs named ``NAME-sSEED`` are also summarised per ``NAME``
-over their seeds: the mean and a 95% bootstrap interval (``scipy.stats.bootstrap``).
+over their seeds: the mean and a 95% Student's t interval (``stats.mean_interval``).
 """
 
 from __future__ import annotations
@@ -132,7 +132,7 @@ def run_contest_bench(runs: list[Path], episodes: int = 100) -> str:
         cells[r["group"], r["match"], r["layouts"]].append(r)
     lines += [
         "",
-        "Over seeds: mean and 95% bootstrap interval (scipy.stats.bootstrap, percentile).",
+        "Over seeds: mean and 95% Student's t interval (scipy.stats.ttest_1samp).",
         "",
         "| runs | seeds | match | layouts | success | team return |",
         "|---|---:|---|---|---:|---:|",

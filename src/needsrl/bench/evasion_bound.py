@@ -235,7 +235,7 @@ def run_evasion_bound(
         f"Scenario {scenario}, team {team}, evaluation episodes {EVAL_SEED:,} to "
         f"{EVAL_SEED + episodes - 1:,}; cross-entropy search, population {population}, "
         f"{iterations} iterations ({population * iterations * config.max_steps:,} env-steps "
-        "per episode). Means over episodes; the team return with a 95% bootstrap interval.",
+        "per episode). Means over episodes; the team return with a 95% t interval.",
         "",
         "| target | team return | the target's own return | UGV contact steps |",
         "|---|---:|---:|---:|",

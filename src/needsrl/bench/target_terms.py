@@ -103,7 +103,7 @@ def run_target_terms(
     runs: list[Path], episodes: int = 25, team: str = "greedy_pursuit", num_envs: int = 25
 ) -> str:
     """The markdown report: per target, the mean of each term over episodes, with a 95%
-    bootstrap interval over episodes. ``team``: a scripted team, which meets the scripted
+    t interval over episodes. ``team``: a scripted team, which meets the scripted
     targets in the default world and each run's learned target in its run's; or ``self``,
     each run's own learned team, which meets its run's target and then every scripted target
     in its run's world (is the learned target's play a best response to the team it trained
@@ -117,7 +117,7 @@ def run_target_terms(
         f"Machine: {machine()}",
         "",
         f"Against {who}, {episodes} evaluation episodes (seeds from {EVAL_SEED:,}), mean actions; per "
-        "episode, the sum of each term of the target's Eq. 7 return; mean [95% bootstrap "
+        "episode, the sum of each term of the target's Eq. 7 return; mean [95% t "
         "interval over episodes].",
         "",
         "| target | Eq. 7 return | " + " | ".join((*TERMS, *SHARES, SPREAD, SLOPE)) + " |",

@@ -26,7 +26,7 @@ Design (the comparison's rules; ``baselines.md`` repeats them):
   learned target against the scripted ``baselines_scores.TEAM``; ``episodes`` episodes
   each on needsrl's evaluation worlds (``EVAL_SEED`` on, via ``play_episodes``, mean
   actions). Per method: the mean over
-  seeds, its 95% bootstrap interval (``claims.interval``), every seed listed.
+  seeds, its 95% Student's t interval (``stats.t_interval``), every seed listed.
 - **Learning curves** (``curves.png``): the team's return per episode (UAV + UGV) against
   env-steps, each method against its own learning target (needsrl: ``charts/team_return``;
   BenchMARL: ``tracking_team_return``). Those targets differ between methods, so the curves

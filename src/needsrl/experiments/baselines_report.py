@@ -13,9 +13,10 @@ import numpy as np
 from needsrl.configs import write_text_atomic
 from needsrl.experiments.baselines import METHODS
 from needsrl.experiments.baselines_scores import TARGETS, TEAM
-from needsrl.experiments.claims import final_return, interval, sample_mean
+from needsrl.experiments.claims import final_return
 from needsrl.experiments.evaluate import EVAL_SEED
 from needsrl.experiments.fig4 import seed_band
+from needsrl.experiments.stats import t_interval
 
 LABELS = {
     "needsrl": "needsrl (needs-guided independent PPO)",
@@ -35,13 +36,13 @@ def benchmarl_curve(folder: Path) -> Curve:
 
 
 def _stat(values: list[float]) -> dict[str, Any]:
-    mean, low, high = interval((values,), sample_mean)
+    mean, low, high = t_interval(values)
     return {"mean": mean, "low": low, "high": high, "seeds": values}
 
 
 def summarize(runs: dict[str, list[dict]]) -> dict[str, dict[str, dict[str, Any]]]:
     """Per evaluation (each scripted target, then the scripted team), per method, per
-    metric: the mean over seeds, its 95% bootstrap interval and every seed's value."""
+    metric: the mean over seeds, its 95% Student's t interval and every seed's value."""
     out: dict[str, dict[str, dict[str, Any]]] = {}
     for name in (*TARGETS, TEAM):
         metrics = (*METRICS, "target_return") if name == TEAM else METRICS
@@ -109,7 +110,7 @@ def markdown(setting: dict[str, Any], summary: dict, final: dict, runs: dict) ->
         f"Scores: each run's final networks (no checkpoint selection, for any method), "
         f"{setting['episodes']} episodes per opponent on needsrl's evaluation worlds "
         f"(seeds from {EVAL_SEED:,}), mean actions, against opponents none of them trained "
-        "against. Per method: mean over seeds [95% bootstrap interval], then every seed.",
+        "against. Per method: mean over seeds [95% Student's t interval], then every seed.",
         "",
         "## The team against scripted targets",
     ]

@@ -26,13 +26,14 @@ Definitions (the paper states the claims in words only; these are ours):
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, replace
 from typing import Any
 
 import numpy as np
 from scipy import stats
+
+from needsrl.experiments.stats import t_interval
 
 FINAL_FRACTION = 0.1
 """The tail of a curve whose mean is its final return."""
@@ -78,24 +79,6 @@ def interval(samples: Sequence[Sequence[float]], statistic: Callable[..., Any]) 
         random_state=0,
     )
     return value, float(res.confidence_interval.low), float(res.confidence_interval.high)
-
-
-def t_interval(x: Sequence[float], y: Sequence[float] | None = None) -> tuple:
-    """``(value, low, high)``: the mean of ``x`` (or, given ``y``, the difference of the
-    means) and its 95% t interval: Student's for one sample, Welch's for two independent
-    ones. Samples without spread give a point interval."""
-    a = np.asarray(x, dtype=np.float64)
-    b = None if y is None else np.asarray(y, dtype=np.float64)
-    value = float(a.mean() - (0.0 if b is None else b.mean()))
-    if all(len(s) < 2 or np.ptp(s) == 0 for s in ([a] if b is None else [a, b])):
-        return value, value, value
-    with warnings.catch_warnings():  # one sample without spread (every seed 1.0) is fine
-        warnings.filterwarnings("ignore", "Precision loss", RuntimeWarning)
-        if b is None:
-            ci = stats.ttest_1samp(a, 0.0).confidence_interval(0.95)
-        else:
-            ci = stats.ttest_ind(a, b, equal_var=False).confidence_interval(0.95)
-    return value, float(ci.low), float(ci.high)
 
 
 def sample_mean(x: np.ndarray, axis: int = -1) -> np.ndarray:

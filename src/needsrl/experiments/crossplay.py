@@ -6,7 +6,7 @@ a team x target matrix: each pair plays the same evaluation episodes (seeds from
 run against its own target. Pairs are cached in ``SWEEP/crossplay.json`` and reused while
 both runs' checkpoints and the episode count are unchanged, so a long matrix can stop and
 go on. The report groups runs by variant (the name without ``-sSEED``): per variant pair,
-the mean over its seed pairs with a 95% bootstrap interval (``scipy.stats.bootstrap``),
+the mean over its seed pairs with a 95% Student's t interval (``stats.mean_interval``),
 as a markdown table and a heat map of the team return.
 """
 
@@ -133,7 +133,7 @@ def crossplay_report(rows: list[dict[str, Any]], episodes: int) -> str:
     lines = [
         f"Cross-play: {episodes} evaluation episodes per pair (seeds from 1,000,000), mean "
         "actions, last checkpoints, in the team run's world. Per team variant x target "
-        "variant: the mean over its seed pairs [95% bootstrap interval].",
+        "variant: the mean over its seed pairs [95% Student's t interval].",
         "",
         "| team | target | pairs | success | tracked fraction | team return |",
         "|---|---|---:|---:|---:|---:|",

@@ -22,7 +22,7 @@ episode measured, at its last step (obstacles, paths, start squares, end discs).
 
 Written into ``out``: ``fig3a.png``, ``fig3b.png``, ``fig3.json`` (every cell's numbers,
 also per run; the grid; the runs) and ``fig3.md`` (the tables; with several runs, 95%
-bootstrap intervals over the runs' means).
+Student's t intervals over the runs' means).
 """
 
 from __future__ import annotations
@@ -342,7 +342,7 @@ def _plot(
 def fig3_markdown(result: dict[str, Any]) -> str:
     """fig3.json as markdown tables, one per panel (reference row first)."""
     n, e = len(result["runs"]), result["episodes"]
-    spread = " [95% bootstrap interval over the runs' means]" if n > 1 else ""
+    spread = " [95% t interval over the runs' means]" if n > 1 else ""
     lines = [
         f"# Fig. 3: fixed need shares ({n} run(s), {e} evaluation episodes each from seed "
         f"{result['seed']:,}, mean actions, target: {result['target']})",

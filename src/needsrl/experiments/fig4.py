@@ -11,8 +11,8 @@ hyperparameters over the same seeds; then, from those runs:
   learned target: the UAV, UGV and target paths over the obstacles (squares: starts; discs:
   ends).
 - **4c** ``fig4c.png``: success over ``episodes`` evaluation episodes of 100 steps per
-  variant, every seed a point, the mean and its interval; against each run's own learned
-  target and against the scripted ``evasive`` and ``flee``.
+  variant, every seed a point, the mean and its Student's t interval; against each run's
+  own learned target and against the scripted ``evasive`` and ``flee``.
 - **claims** ``claims.md`` / ``claims.json``: each claim of Fig. 4 with its statistic,
   interval and verdict (:mod:`needsrl.experiments.claims`), and ``fig4.json`` with every
   number behind the figures.
@@ -38,6 +38,7 @@ from needsrl.experiments.claims import (
     sample_mean,
 )
 from needsrl.experiments.evaluate import evaluate_run
+from needsrl.experiments.stats import t_interval
 from needsrl.experiments.sweep import SweepSpec, plan, run_sweep
 
 VARIANTS = ("all", "own", "others", "none")
@@ -185,7 +186,7 @@ def plot_success(success: dict[str, dict[str, list[float]]], path: Path) -> None
     for ax, opponent in zip(axes, OPPONENTS, strict=True):
         for i, variant in enumerate(VARIANTS):
             values = success[opponent][variant]
-            m, lo, hi = interval((values,), sample_mean)
+            m, lo, hi = t_interval(values)
             ax.scatter(np.full(len(values), i) + np.linspace(-0.1, 0.1, len(values)), values, s=14)
             ax.errorbar(i + 0.25, m, yerr=[[m - lo], [hi - m]], fmt="o", color="black", capsize=3)
         ax.set_xticks(range(len(VARIANTS)), [v.capitalize() for v in VARIANTS])

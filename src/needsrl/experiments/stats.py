@@ -1,22 +1,45 @@
-"""Intervals for claims over seeds or episodes (``scipy.stats.bootstrap``, not hand-rolled)."""
+"""Intervals for claims over seeds or episodes (scipy's t tests, not hand-rolled).
+
+A percentile bootstrap undercovers at a handful of seeds: for two variants with the same
+mean it excludes zero in ~22% of trials at 3 seeds each (nominal 5%), and its one-sample
+interval can never reach past the sample's own extremes. Student's / Welch's t keeps its
+level there (``tests/test_fig4.py`` checks it) and agrees with the bootstrap at the 25-100
+episodes of an evaluation, so every mean's interval here is a t interval.
+"""
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 
 import numpy as np
 from scipy import stats
 
 
-def mean_interval(values: Sequence[float], seed: int = 0, digits: int = 2) -> str:
-    """``mean [low, high]``: a 95% percentile bootstrap interval over ``values`` (one
+def t_interval(x: Sequence[float], y: Sequence[float] | None = None) -> tuple:
+    """``(value, low, high)``: the mean of ``x`` (or, given ``y``, the difference of the
+    means) and its 95% t interval: Student's for one sample, Welch's for two independent
+    ones. Samples without spread give a point interval."""
+    a = np.asarray(x, dtype=np.float64)
+    b = None if y is None else np.asarray(y, dtype=np.float64)
+    value = float(a.mean() - (0.0 if b is None else b.mean()))
+    if all(len(s) < 2 or np.ptp(s) == 0 for s in ([a] if b is None else [a, b])):
+        return value, value, value
+    with warnings.catch_warnings():  # one sample without spread (every seed 1.0) is fine
+        warnings.filterwarnings("ignore", "Precision loss", RuntimeWarning)
+        if b is None:
+            ci = stats.ttest_1samp(a, 0.0).confidence_interval(0.95)
+        else:
+            ci = stats.ttest_ind(a, b, equal_var=False).confidence_interval(0.95)
+    return value, float(ci.low), float(ci.high)
+
+
+def mean_interval(values: Sequence[float], digits: int = 2) -> str:
+    """``mean [low, high]``: the mean of ``values`` and its 95% Student's t interval (one
     value: the mean alone; all equal: a point interval)."""
     x = np.asarray(values, dtype=np.float64)
     f = f"{{:.{digits}f}}"
-    if len(x) < 2 or np.ptp(x) == 0:
-        point = f.format(x.mean())
-        return point if len(x) < 2 else f"{point} [{point}, {point}]"
-    ci = stats.bootstrap(
-        (x,), np.mean, n_resamples=10_000, method="percentile", random_state=seed
-    ).confidence_interval
-    return f"{f.format(x.mean())} [{f.format(ci.low)}, {f.format(ci.high)}]"
+    if len(x) < 2:
+        return f.format(x.mean())
+    mean, low, high = t_interval(x)
+    return f"{f.format(mean)} [{f.format(low)}, {f.format(high)}]"

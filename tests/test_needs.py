@@ -509,6 +509,9 @@ def test_the_target_may_negate_only_the_teams_tracking_terms():
         assert tracking.rewards[b, 2] == pytest.approx(-team_growth + own)
     # World 0's UAV has a hazard near (N_E = -1): the full zero-sum term carries it.
     assert total.rewards[0, 2] != pytest.approx(tracking.rewards[0, 2])
+    alone = NeedsModel(dataclasses.replace(cfg, target_zero_sum="none"))(**inputs)
+    for b in range(2):  # no zero-sum term: the target's own needs only
+        assert alone.rewards[b, 2] == pytest.approx(sum(w[2][k] * n[b, 2, k] for k in range(3)))
     with pytest.raises(ValueError, match="target_zero_sum"):
         dataclasses.replace(HAND_CONFIG, target_zero_sum="growth")
 

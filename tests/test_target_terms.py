@@ -13,7 +13,7 @@ from needsrl.experiments.evaluate import EVAL_SEED
 from needsrl.world.config import TARGET, TEAM
 
 
-@pytest.mark.parametrize("zero_sum", ["total", "tracking"])
+@pytest.mark.parametrize("zero_sum", ["total", "tracking", "none"])
 def test_the_terms_add_up_to_the_targets_return_and_the_team_term_to_the_teams(zero_sum):
     config = EnvConfig(max_steps=12, n_obstacles=9, target_zero_sum=zero_sum)
     env = VectorTrackingEnv(config, 2, target_policy="evasive", autoreset=False)
@@ -40,8 +40,10 @@ def test_the_terms_add_up_to_the_targets_return_and_the_team_term_to_the_teams(z
     if zero_sum == "total":  # the first term is the negated team return
         np.testing.assert_allclose(-terms[:, 0], expected[:, 1], atol=1e-9)
         np.testing.assert_allclose(-terms[:, 0], np.sum([log.returns[a] for a in TEAM], 0))
-    else:  # only the team's growth terms: not its whole return
+    elif zero_sum == "tracking":  # only the team's growth terms: not its whole return
         assert np.all(np.abs(-terms[:, 0] - expected[:, 1]) > 1e-6)
+    else:
+        np.testing.assert_array_equal(terms[:, 0], 0.0)
     assert np.any(terms[:, 1:4] != 0)
     assert np.all((terms[:, 4:7] >= 0) & (terms[:, 4:7] <= 1))  # fractions of the steps
     assert np.all(terms[:, 5] <= terms[:, 4])  # beside the UGV is near a hazard

@@ -10,7 +10,7 @@ above. The split shows which part of its objective a learned target fails at. Wi
 run's target and then against every scripted target: whether a script would have done
 better, by the target's own Eq. 7, against the very team the learned target trained with.
 In a world with ``target_zero_sum: tracking`` the first term is the negated sum of the
-team's growth terms only, as in the reward the env gives the target.
+team's growth terms only, as in the reward the env gives the target; with ``none``, 0.
 """
 
 from __future__ import annotations

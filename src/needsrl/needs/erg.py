@@ -128,7 +128,10 @@ def zero_sum_term(
 ) -> np.ndarray:
     """What the target's reward negates (``EnvConfig.target_zero_sum``), from the team
     robots' rewards ``[..., 2]``, needs and weights ``[..., 2, 3]``: ``total``, Eq. 7's
-    ``r_A + r_G``; ``tracking``, their growth terms only, ``epsilon_1 N_G_A + epsilon_2 N_G_G``."""
+    ``r_A + r_G``; ``tracking``, their growth terms only, ``epsilon_1 N_G_A + epsilon_2 N_G_G``;
+    ``none``, zero (the target's reward is then its own needs alone)."""
+    if mode == "none":
+        return np.zeros(np.shape(team_rewards)[:-1])
     if mode == "total":
         return np.asarray(team_rewards, dtype=np.float64).sum(-1)
     return (np.asarray(team_needs)[..., 2] * np.asarray(team_weights)[..., 2]).sum(-1)

@@ -15,7 +15,7 @@ ROBOTS = (UAV, UGV, TARGET)
 TEAM = (UAV, UGV)
 TARGET_NEEDS = ("paper", "sensed")
 """How the target's relatedness need is computed (``EnvConfig.target_needs``)."""
-TARGET_ZERO_SUM = ("total", "tracking")
+TARGET_ZERO_SUM = ("total", "tracking", "none")
 """What the target's reward negates (``EnvConfig.target_zero_sum``)."""
 SCENARIOS = ("paper", "occluded")
 """The UAV's sight model (``EnvConfig.scenario``)."""
@@ -160,7 +160,7 @@ class EnvConfig:
     target_needs: str = "paper"
     """The target's relatedness need N_R_T (Eq. 4): paper (from the team's true distances and views, so it tells the target where the unseen UAV is) or sensed (each pursuer's term from what the target's own camera sees, -1 for one it does not see)."""
     target_zero_sum: str = "total"
-    """What the target's reward negates: total (Eq. 7's -r_total, the team's whole reward) or tracking (only the team's growth terms, epsilon_1 N_G_A + epsilon_2 N_G_G, its tracking of the target; the team's existence and relatedness terms, mostly its own hazards and link, stay out, though the target is one of the UGV's hazards: a measuring option, BENCHMARKS.md, issue 9)."""
+    """What the target's reward negates: total (Eq. 7's -r_total, the team's whole reward) or tracking (only the team's growth terms, epsilon_1 N_G_A + epsilon_2 N_G_G, its tracking of the target; the team's existence and relatedness terms, mostly its own hazards and link, stay out, though the target is one of the UGV's hazards) or none (no zero-sum term: the target's own needs alone). tracking and none are measuring options (BENCHMARKS.md, issue 9)."""
     target_knows_pursuers: bool = False
     """Privileged, for measuring only: the target's vector also holds UAV's and UGV's offsets (spaces.PURSUERS_VECTOR), to tell how much its narrow camera limits its evasion (BENCHMARKS.md)."""
     target_policy: str | None = None

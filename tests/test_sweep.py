@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -260,3 +261,11 @@ def test_sigint_to_the_process_group_starts_no_queued_run(tmp_path, to, signals)
         assert len((d / "metrics.jsonl").read_text().splitlines()) < 50
     assert not (out / "needs_mode=others-s3").exists()
     assert not (out / "needs_mode=none-s3").exists()
+
+
+@pytest.mark.parametrize("path", sorted(Path(__file__).parent.parent.glob("specs/*.yaml")))
+def test_every_shipped_spec_plans(path):
+    # A spec under specs/ is a command the README or BENCHMARKS.md tells a user to run:
+    # every run's config must build before anything trains.
+    runs = plan(load_spec(path), path)
+    assert runs and len({r.name for r in runs}) == len(runs)

@@ -6,14 +6,14 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 BIN=${BIN:-.venv/bin}
 sweep() { $BIN/needsrl sweep "specs/$1.yaml" --out "results/$1" --workers 1 --quiet; }
-# Issue 9, two lanes side by side (one core each). Lane 1: does the clipped-action
-# log-probability keep the self-play target from collapsing (tanh mean, then linear)?
-# Then: can the target's PPO learn against a team that stands still? Lane 2: the default
-# config where seeing is hard. BENCHMARKS.md says what each showed.
-(sweep target_mean && sweep selfplay && sweep target_clipped && sweep target_capg &&
-  sweep target_vs_script) &
+# Issue 9, two lanes side by side (one core each). Lane 1: the default config at GAE lambda
+# 0.5 (the one change that let the target learn against a scripted team). Lane 2: the
+# default config where seeing is hard, then which term of Eq. 7 stops the target's learning,
+# then the target against scripted teams at lambda 0.95. BENCHMARKS.md says what each showed
+# (the earlier sweeps of this queue, target_mean to target_capg, are finished).
+sweep gae_lambda &
 lane1=$!
-sweep occluded
+sweep occluded && sweep target_reward_ladder && sweep target_vs_script
 wait $lane1
 # Issue 10: results/target_mean showed that an unbounded mean does not keep the learned
 # target from collapsing (BENCHMARKS.md), so Fig. 4 resumes in the default config.

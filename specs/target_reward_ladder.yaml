@@ -4,7 +4,8 @@
 # and its own needs enter one at a time: Eq. 5 alone (the other weights ~0; the config
 # requires them positive), then Eq. 1, then Eq. 4. The top rung, the whole of Eq. 7, is
 # specs/target_vs_script.yaml's random_walk cell (1M env-steps). Read it with
-# `needsrl bench target-terms --team random_walk --runs results/target_reward_ladder/*-s*`.
+# `needsrl bench target-terms --team random_walk --reward paper --runs
+# results/target_reward_ladder/*-s*` (--reward paper: every rung scored by the whole Eq. 7).
 name: target_reward_ladder
 base:
   total_env_steps: 480000

@@ -16,8 +16,8 @@ from needsrl.experiments.claims import (
     REPRODUCED,
     fig4_claims,
     steps_to,
-    t_interval,
 )
+from needsrl.experiments.stats import t_interval
 
 STEPS = np.arange(1, 101) * 1000.0
 

@@ -101,3 +101,28 @@ def test_against_the_runs_own_team_every_scripted_target_meets_that_team(tmp_pat
     assert learned_row and learned_row[0] not in report  # another team played the target
     with pytest.raises(InputError, match="--team: got 'nobody'"):
         run_target_terms([tmp_path / "run"], episodes=2, team="nobody")
+
+
+def test_a_run_trained_on_another_reward_can_be_scored_by_the_papers_eq7():
+    import dataclasses
+
+    from needsrl.bench.target_terms import run_target_terms
+    from needsrl.configs import InputError
+
+    paper = EnvConfig(max_steps=12, n_obstacles=9)
+    target = dataclasses.replace(paper.target, need_weights=(1.0, 0.001, 1.0))
+    rung = dataclasses.replace(paper, target_zero_sum="none", target=target)
+
+    def terms(config, scoring=None):
+        env = VectorTrackingEnv(config, 2, target_policy="evasive", autoreset=False)
+        try:
+            return episode_terms(env, ScriptedTeam("greedy_pursuit"), 2, scoring)
+        finally:
+            env.close()
+
+    own = terms(rung)
+    np.testing.assert_array_equal(own[:, 0], 0.0)  # no zero-sum term in its own reward
+    # The same episodes (the scripts read the world, not the reward), scored as in `paper`.
+    np.testing.assert_allclose(terms(rung, scoring=paper), terms(paper), atol=1e-9)
+    with pytest.raises(InputError, match="--reward"):
+        run_target_terms([], reward="eq7")

@@ -11,6 +11,9 @@ run's target and then against every scripted target: whether a script would have
 better, by the target's own Eq. 7, against the very team the learned target trained with.
 In a world with ``target_zero_sum: tracking`` the first term is the negated sum of the
 team's growth terms only, as in the reward the env gives the target; with ``none``, 0.
+With ``reward="paper"`` (``--reward paper``) every target is scored by the paper's Eq. 7
+instead (the default need weights and ``target_zero_sum: total``), whatever reward its run
+trained on: the world it plays in, and so what it observes, stay its run's.
 """
 
 from __future__ import annotations
@@ -44,15 +47,21 @@ SLOPE = "tanh slope at the mean"
 gradient that reaches the mean (1 at the centre, ~0 when saturated); shown for such
 networks only."""
 SCRIPTED_TARGETS = ("evasive", "to_destination", "random_walk")
+REWARDS = ("run", "paper")
+"""What a learned target is scored by (``run_target_terms``'s ``reward``)."""
 
 
-def episode_terms(env: VectorTrackingEnv, actor, episodes: int) -> np.ndarray:
+def episode_terms(
+    env: VectorTrackingEnv, actor, episodes: int, scoring: EnvConfig | None = None
+) -> np.ndarray:
     """``[episodes, 9]``: each episode's sum of every term of the target's Eq. 7 return
     (:data:`TERMS`), the step fractions of :data:`SHARES`, :data:`SPREAD`, then
-    :data:`SLOPE` (meaningful for mean actions of a tanh-mean network only)."""
+    :data:`SLOPE` (meaningful for mean actions of a tanh-mean network only). The need
+    weights and ``target_zero_sum`` of the terms are ``scoring``'s (default: the env's)."""
     config = env.config
-    weights = np.asarray(config.target.need_weights, dtype=np.float64)
-    team_weights = np.array([config.uav.need_weights, config.ugv.need_weights])
+    score = scoring or config
+    weights = np.asarray(score.target.need_weights, dtype=np.float64)
+    team_weights = np.array([score.uav.need_weights, score.ugv.need_weights])
     contact = config.ugv.radius + config.target.radius + config.collision_distance
     per_batch: list[np.ndarray] = []
     totals = np.zeros((env.num_envs, 7))
@@ -66,7 +75,7 @@ def episode_terms(env: VectorTrackingEnv, actor, episodes: int) -> np.ndarray:
                     np.array([robots[a]["reward"] for a in TEAM]),
                     np.array([robots[a]["needs"] for a in TEAM]),
                     team_weights,
-                    config.target_zero_sum,
+                    score.target_zero_sum,
                 )
             )
             needs = robots[TARGET]["needs"]
@@ -100,25 +109,35 @@ def _row(name: str, terms: np.ndarray, tanh_mean: bool = False) -> str:
 
 
 def run_target_terms(
-    runs: list[Path], episodes: int = 25, team: str = "greedy_pursuit", num_envs: int = 25
+    runs: list[Path],
+    episodes: int = 25,
+    team: str = "greedy_pursuit",
+    num_envs: int = 25,
+    reward: str = "run",
 ) -> str:
     """The markdown report: per target, the mean of each term over episodes, with a 95%
     t interval over episodes. ``team``: a scripted team, which meets the scripted
     targets in the default world and each run's learned target in its run's; or ``self``,
     each run's own learned team, which meets its run's target and then every scripted target
     in its run's world (is the learned target's play a best response to the team it trained
-    against, or would a script do better by the target's own Eq. 7 against that team?)."""
+    against, or would a script do better by the target's own Eq. 7 against that team?).
+    ``reward``: ``run``, each run's target scored by the reward it trained on, or ``paper``,
+    by the paper's Eq. 7 (default weights, ``target_zero_sum: total``)."""
     allowed = ("self", *SCRIPTED_TEAMS)
     if team not in allowed:
         raise InputError(f"--team: got {team!r}; allowed: one of {allowed}")
+    if reward not in REWARDS:
+        raise InputError(f"--reward: got {reward!r}; allowed: one of {REWARDS}")
+    scoring = EnvConfig() if reward == "paper" else None
+    by = "the paper's Eq. 7 (default weights)" if scoring else "each run's own reward"
     scripted_team = team != "self"
     who = f"the scripted `{team}` team" if scripted_team else "each run's own learned team"
     lines = [
         f"Machine: {machine()}",
         "",
         f"Against {who}, {episodes} evaluation episodes (seeds from {EVAL_SEED:,}), mean actions; per "
-        "episode, the sum of each term of the target's Eq. 7 return; mean [95% t "
-        "interval over episodes].",
+        f"episode, the sum of each term of the target's Eq. 7 return, scored by {by}; mean "
+        "[95% t interval over episodes].",
         "",
         "| target | Eq. 7 return | " + " | ".join((*TERMS, *SHARES, SPREAD, SLOPE)) + " |",
         "|---|---:|" + "---:|" * (len(TERMS) + len(SHARES) + 2),
@@ -128,7 +147,7 @@ def run_target_terms(
     def play(config: EnvConfig, actor, scripted: str | None = None) -> np.ndarray:
         env = VectorTrackingEnv(config, worlds, target_policy=scripted, autoreset=False)
         try:
-            return episode_terms(env, actor, episodes)
+            return episode_terms(env, actor, episodes, scoring)
         finally:
             env.close()
 

@@ -88,7 +88,11 @@ def cmd_bench(args: argparse.Namespace) -> int:
     elif args.what == "target-terms":
         from needsrl.bench.target_terms import run_target_terms
 
-        print(run_target_terms(args.runs or [], episodes=args.episodes or 25, team=args.team))
+        print(
+            run_target_terms(
+                args.runs or [], episodes=args.episodes or 25, team=args.team, reward=args.reward
+            )
+        )
     elif args.what == "libraries":
         from needsrl.bench.libraries_bench import run_libraries_bench
 
@@ -354,6 +358,12 @@ def build_parser() -> argparse.ArgumentParser:
         default="greedy_pursuit",
         help="scripted team (evasion-bound, target-terms; target-terms also takes self: each "
         "run's own learned team, against its target and every scripted one)",
+    )
+    b.add_argument(
+        "--reward",
+        default="run",
+        help="target-terms: score each run's target by the reward it trained on (run) or by "
+        "the paper's Eq. 7 with the default weights (paper)",
     )
     b.add_argument(
         "--iterations", type=_positive, default=25, help="search iterations (evasion-bound)"

@@ -99,7 +99,7 @@ class NeedsModel:
         shares = erg.need_shares(deficits, self.weights, cfg.share_floor)
         rewards = erg.needs_reward(needs, self.weights)
         # Eq. 7: the target's reward also carries the negated team total (or, with
-        # target_zero_sum: tracking, only the team's growth terms).
+        # target_zero_sum: tracking, only the team's growth terms; with none, nothing).
         team_total = erg.zero_sum_term(
             rewards[:, :2], needs[:, :2], self.weights[:2], cfg.target_zero_sum
         )

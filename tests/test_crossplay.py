@@ -80,3 +80,17 @@ def test_a_folder_without_runs_is_refused(tmp_path):
         crossplay.sweep_runs(tmp_path)
     with pytest.raises(InputError, match="not a folder"):
         crossplay.sweep_runs(tmp_path / "missing")
+
+
+def test_a_cells_interval_is_over_team_runs_not_seed_pairs():
+    # Two team runs x three target runs of one variant pair: six pairs that share runs.
+    rows = [
+        {"team_variant": "a", "target_variant": "b", "team_run": t, "team_return": v}
+        for t, vs in (("a-s0", (1.0, 2.0, 3.0)), ("a-s1", (5.0, 6.0, 7.0)))
+        for v in vs
+    ]
+    assert crossplay._grouped(rows, "team_return") == {("a", "b"): [2.0, 6.0]}
+    report = crossplay.crossplay_report(
+        [{**r, "success_rate": 1.0, "tracked_fraction": 1.0} for r in rows], episodes=1
+    )
+    assert "| a | b | 2 |" in report  # two team runs, not six pairs

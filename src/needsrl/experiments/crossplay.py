@@ -6,8 +6,9 @@ a team x target matrix: each pair plays the same evaluation episodes (seeds from
 run against its own target. Pairs are cached in ``SWEEP/crossplay.json`` and reused while
 both runs' checkpoints and the episode count are unchanged, so a long matrix can stop and
 go on. The report groups runs by variant (the name without ``-sSEED``): per variant pair,
-the mean over its seed pairs with a 95% Student's t interval (``stats.mean_interval``),
-as a markdown table and a heat map of the team return.
+the mean over its team runs (each averaged over the target variant's runs first: the seed
+pairs share runs, the team runs are independent) with a 95% Student's t interval
+(``stats.mean_interval``), as a markdown table and a heat map of the team return.
 """
 
 from __future__ import annotations
@@ -96,14 +97,20 @@ def crossplay_matrix(
 
 
 def _grouped(rows: list[dict[str, Any]], metric: str) -> dict[tuple[str, str], list[float]]:
-    out: dict[tuple[str, str], list[float]] = defaultdict(list)
+    """Per (team variant, target variant): one value per team run, its mean over the
+    variant's target runs. The seed pairs of a cell share runs (n team runs x m targets),
+    so they are not independent samples; the team runs are."""
+    per_team: dict[tuple[str, str, str], list[float]] = defaultdict(list)
     for r in rows:
-        out[r["team_variant"], r["target_variant"]].append(r[metric])
+        per_team[r["team_variant"], r["target_variant"], r["team_run"]].append(r[metric])
+    out: dict[tuple[str, str], list[float]] = defaultdict(list)
+    for (team, target, _), values in per_team.items():
+        out[team, target].append(float(np.mean(values)))
     return out
 
 
 def heat_map(rows: list[dict[str, Any]], path: str | Path, metric: str = "team_return") -> None:
-    """A variant x variant heat map of ``metric`` (mean over seed pairs), saved to ``path``."""
+    """A variant x variant heat map of ``metric`` (mean over team runs), saved to ``path``."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -133,9 +140,10 @@ def crossplay_report(rows: list[dict[str, Any]], episodes: int) -> str:
     lines = [
         f"Cross-play: {episodes} evaluation episodes per pair (seeds from 1,000,000), mean "
         "actions, last checkpoints, in the team run's world. Per team variant x target "
-        "variant: the mean over its seed pairs [95% Student's t interval].",
+        "variant: the mean over its team runs, each averaged over the target variant's runs "
+        "[95% Student's t interval over team runs].",
         "",
-        "| team | target | pairs | success | tracked fraction | team return |",
+        "| team | target | team runs | success | tracked fraction | team return |",
         "|---|---|---:|---:|---:|---:|",
     ]
     by_metric = {m: _grouped(rows, m) for m in METRICS}

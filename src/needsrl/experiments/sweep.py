@@ -35,6 +35,7 @@ from needsrl.configs import (
 from needsrl.experiments.sweep_backends import BACKENDS, Job, is_finished, run_jobs
 from needsrl.training.checkpoint import config_differences, read_resume
 from needsrl.training.config import RESUMABLE, TrainConfig
+from needsrl.training.run_lock import in_use
 
 SPEC_FILE = "sweep.yaml"
 """The spec a sweep folder was made with."""
@@ -308,6 +309,8 @@ def run_sweep(
 
     A run that fails does not stop the others; afterwards a bad input among them raises
     :class:`InputError` naming the runs, and any other exception is re-raised as it is.
+    A run that another process is training (its folder locked: ``training.run_lock``) is
+    left to that process, so two sweeps of one folder share its runs.
     """
     source = spec if not isinstance(spec, SweepSpec) else "spec"
     spec = spec if isinstance(spec, SweepSpec) else load_spec(spec)
@@ -327,6 +330,8 @@ def run_sweep(
         steps[run.name] = counters["env_steps"] if counters else 0
         if counters is not None and is_finished(run.config, counters):
             done.add(run.name)
+        elif in_use(folder):
+            continue  # another sweep or trainer has it
         else:
             jobs.append(Job(run.name, folder, run.config, resume=saved))
     out.mkdir(parents=True, exist_ok=True)  # only once nothing refuses the sweep

@@ -33,6 +33,7 @@ from needsrl.training.logger import RunLogger
 from needsrl.training.pool import OpponentPool
 from needsrl.training.ppo import ppo_update, sequence_orders
 from needsrl.training.rollout import EpisodeStats, RobotRollout, gae
+from needsrl.training.run_lock import RunLock
 from needsrl.training.selection import BestSelector
 from needsrl.training.sparring import SparringWorlds
 from needsrl.world.config import TARGET, TEAM
@@ -54,9 +55,13 @@ class Trainer:
         """``env`` replaces the tracking world by any env with VectorTrackingEnv's interface
         (the tests use a memory task); it must hold ``cfg.num_envs`` worlds."""
         self.cfg, self.out = cfg, Path(out_dir)
-        # Everything that can refuse the run is read before the worlds are built.
-        saved = read_resume(self.out, cfg) if resume else None
-        frozen = read_frozen(cfg) if cfg.target == "frozen" else None
+        self.lock = RunLock(self.out)  # first: another process may be writing this folder
+        try:  # everything that can refuse the run is read before the worlds are built
+            saved = read_resume(self.out, cfg) if resume else None
+            frozen = read_frozen(cfg) if cfg.target == "frozen" else None
+        except BaseException:
+            self.lock.release()
+            raise
         # More threads than cores only slow down; a config from a larger machine still runs.
         self.threads = min(cfg.torch_threads, os.cpu_count() or 1)
         # Inference runs on one thread: the batched networks gain under 5% from a second,
@@ -72,6 +77,7 @@ class Trainer:
         except BaseException:
             torch.set_num_threads(self._caller_threads)
             self.env.close()
+            self.lock.release()
             raise
 
     def _build(self, saved: dict | None, frozen: dict | None) -> None:
@@ -394,3 +400,4 @@ class Trainer:
         self.selector.close()
         if self.pool is not None:
             self.pool.shutdown()
+        self.lock.release()

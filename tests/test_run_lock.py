@@ -1,0 +1,57 @@
+"""One process per run folder: a second trainer or sweep never writes into a run in use."""
+
+from __future__ import annotations
+
+import os
+
+import pytest
+from test_ppo import small
+from test_sweep import NAMES, SPEC
+
+from needsrl.experiments.sweep import run_sweep
+from needsrl.training import trainer as trainer_module
+from needsrl.training.run_lock import RunInUse, RunLock, in_use
+from needsrl.training.trainer import Trainer
+
+
+def test_a_locked_folder_refuses_a_second_lock_until_released(tmp_path):
+    folder = tmp_path / "run"
+    first = RunLock(folder)
+    assert in_use(folder)
+    with pytest.raises(
+        RunInUse, match=rf"{folder}: in use by another process \(pid {os.getpid()}\)"
+    ):
+        RunLock(folder)
+    first.release()
+    first.release()  # idempotent
+    assert not in_use(folder)
+    RunLock(folder).release()
+    assert not in_use(tmp_path / "never-made")
+
+
+def test_a_trainer_refuses_a_run_in_use_before_building_a_world(tmp_path, monkeypatch):
+    held = RunLock(tmp_path)
+
+    def no_world(*args, **kwargs):
+        raise AssertionError("a world was built for a run in use")
+
+    with monkeypatch.context() as m:
+        m.setattr(trainer_module, "VectorTrackingEnv", no_world)
+        with pytest.raises(RunInUse, match="in use by another process"):
+            Trainer(small(), tmp_path)
+    held.release()
+    t = Trainer(small(), tmp_path)  # free again: it trains, and holds the folder meanwhile
+    assert in_use(tmp_path)
+    t.run(progress=False)
+    t.close()
+    assert not in_use(tmp_path) and (tmp_path / "checkpoint.pt").exists()
+
+
+def test_a_sweep_leaves_a_run_in_use_to_its_owner(tmp_path):
+    out = tmp_path / "sweep"
+    held = RunLock(out / NAMES[0])  # another sweep, say, is training this run
+    rows = run_sweep(SPEC, out, workers=1, progress=False)
+    held.release()
+    assert not (out / NAMES[0] / "checkpoint.pt").exists()  # never touched
+    assert (out / NAMES[1] / "checkpoint.pt").exists()
+    assert {r["run"] for r in rows} >= set(NAMES)

@@ -55,3 +55,20 @@ def test_a_sweep_leaves_a_run_in_use_to_its_owner(tmp_path):
     assert not (out / NAMES[0] / "checkpoint.pt").exists()  # never touched
     assert (out / NAMES[1] / "checkpoint.pt").exists()
     assert {r["run"] for r in rows} >= set(NAMES)
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_a_run_taken_after_the_sweep_planned_it_is_skipped_not_failed(
+    tmp_path, monkeypatch, workers
+):
+    # Another sweep takes the first run between this sweep's plan and the run's start.
+    from needsrl.experiments import sweep as sweep_module
+
+    out = tmp_path / "sweep"
+    monkeypatch.setattr(sweep_module, "in_use", lambda folder: False)  # the plan saw it free
+    held = RunLock(out / NAMES[0])
+    rows = run_sweep(SPEC, out, workers=workers, progress=False)  # no failure raised
+    held.release()
+    assert not (out / NAMES[0] / "checkpoint.pt").exists()
+    assert (out / NAMES[1] / "checkpoint.pt").exists()
+    assert [r["run"] for r in rows if r.get("error")] == []

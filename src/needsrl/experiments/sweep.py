@@ -346,7 +346,7 @@ def run_sweep(
             errors[job.name] = err
         if result is None:
             bar.end(job.name, None, False)
-        else:
+        elif not result.get("elsewhere"):  # a run another process took is its to report
             bar.end(job.name, result["env_steps"], result["finished"])
         write_summary(summary, summary_rows(out, spec, runs, bar, errors))
 

@@ -50,10 +50,22 @@ def is_finished(config: TrainConfig, counters: dict[str, Any]) -> bool:
 
 
 def run_cell(folder: str, config: TrainConfig, resume: bool) -> dict[str, Any]:
-    """Train one run to its budget (a new one, or its checkpoint resumed); its counters."""
+    """Train one run to its budget (a new one, or its checkpoint resumed); its counters.
+    A run that another process took since the sweep planned it is left to that process:
+    ``{"elsewhere": True, "finished": False, ...}``."""
+    from needsrl.training.run_lock import RunInUse
     from needsrl.training.trainer import Trainer  # here: a spawned worker imports torch once
 
-    trainer = Trainer(config, folder, resume=resume)
+    try:
+        trainer = Trainer(config, folder, resume=resume)
+    except RunInUse:
+        return {
+            "update": None,
+            "env_steps": None,
+            "elapsed": None,
+            "finished": False,
+            "elsewhere": True,
+        }
     try:  # in a pool worker, the pool's stop event stops it too (SIGINT to the parent only)
         trainer.run(progress=False, stop_when=stop_requested)
     finally:
@@ -61,6 +73,12 @@ def run_cell(folder: str, config: TrainConfig, resume: bool) -> dict[str, Any]:
     counters = {"update": trainer.update, "env_steps": trainer.env_steps}
     counters["elapsed"] = trainer.elapsed
     return {**counters, "finished": is_finished(config, counters)}
+
+
+def stopped_short(result: dict[str, Any]) -> bool:
+    """Whether a run returned unfinished because it was stopped (Ctrl-C), not because
+    another process has it."""
+    return not result["finished"] and not result.get("elsewhere", False)
 
 
 def run_jobs(jobs: list[Job], backend: str, workers: int, report: Report) -> None:
@@ -76,7 +94,7 @@ def run_jobs(jobs: list[Job], backend: str, workers: int, report: Report) -> Non
 def _pool_cell(folder: str, config: TrainConfig, resume: bool) -> dict[str, Any]:
     """:func:`run_cell` in a pool worker: a run that stopped short stops the pool."""
     result = run_cell(folder, config, resume)
-    if not result["finished"]:
+    if stopped_short(result):
         request_stop()  # this run stopped on SIGINT: no worker starts another
     return result
 
@@ -92,7 +110,7 @@ def run_local(jobs: list[Job], workers: int, report: Report) -> None:
                 report(job, None, err)
                 continue
             report(job, result, None)
-            if not result["finished"]:  # Trainer.run stopped on Ctrl-C: so does the sweep
+            if stopped_short(result):  # Trainer.run stopped on Ctrl-C: so does the sweep
                 raise KeyboardInterrupt
         return
     reported: set[str] = set()
@@ -105,7 +123,7 @@ def run_local(jobs: list[Job], workers: int, report: Report) -> None:
         if isinstance(err, KeyboardInterrupt) or (err is None and result is None):
             return True  # neither finished nor failed: it resumes on the next call
         report(job, result, err)
-        return err is None and not result["finished"]
+        return err is None and stopped_short(result)
 
     with StoppablePool(workers) as pool:
         futures = {pool.submit(_pool_cell, str(j.folder), j.config, j.resume): j for j in jobs}

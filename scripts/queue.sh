@@ -6,14 +6,20 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 BIN=${BIN:-.venv/bin}
 sweep() { $BIN/needsrl sweep "specs/$1.yaml" --out "results/$1" --workers 1 --quiet; }
-# Issue 9, two lanes side by side (one core each). Lane 1: the default config at GAE lambda
-# 0.5 (the one change that let the target learn against a scripted team). Lane 2: the
-# default config where seeing is hard, then which term of Eq. 7 stops the target's learning,
-# then the target against scripted teams at lambda 0.95. BENCHMARKS.md says what each showed
-# (the earlier sweeps of this queue, target_mean to target_capg, are finished).
+# Issue 9, two lanes side by side (one core each). First both lanes train the default
+# config at GAE lambda 0.5 (the one change that let the target learn against a scripted
+# team): two sweeps of one folder share its runs (each run's folder is locked while it
+# trains). Then which term of Eq. 7 stops the target's learning, and the target against
+# scripted teams at lambda 0.95. BENCHMARKS.md says what each showed (the earlier sweeps of
+# this queue, target_mean to target_capg and occluded, are finished).
 sweep gae_lambda &
 lane1=$!
-sweep occluded && sweep target_reward_ladder && sweep target_vs_script
+sleep 120  # by then lane 1 holds its run: this lane takes the next one
+sweep gae_lambda
+wait $lane1
+sweep target_reward_ladder &
+lane1=$!
+sweep target_vs_script
 wait $lane1
 # Issue 10: results/target_mean showed that an unbounded mean does not keep the learned
 # target from collapsing (BENCHMARKS.md), so Fig. 4 resumes in the default config.

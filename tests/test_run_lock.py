@@ -72,3 +72,20 @@ def test_a_run_taken_after_the_sweep_planned_it_is_skipped_not_failed(
     assert not (out / NAMES[0] / "checkpoint.pt").exists()
     assert (out / NAMES[1] / "checkpoint.pt").exists()
     assert [r["run"] for r in rows if r.get("error")] == []
+
+
+def test_the_summary_reads_a_run_another_process_finished_from_its_log(tmp_path):
+    import json
+
+    from needsrl.experiments.sweep import SweepProgress, plan, summary_rows
+
+    runs = plan(SPEC)
+    out = tmp_path / "sweep"
+    # This sweep planned both runs unstarted; another process then finished the first.
+    (out / NAMES[0]).mkdir(parents=True)
+    total = runs[0].config.total_env_steps
+    (out / NAMES[0] / "metrics.jsonl").write_text(json.dumps({"global_step": total}) + "\n")
+    view = SweepProgress(out, runs, {r.name: 0 for r in runs}, set(), workers=1)
+    rows = {r["run"]: r for r in summary_rows(out, SPEC, runs, view, {})}
+    assert rows[NAMES[0]]["finished"] and rows[NAMES[0]]["env_steps"] == total
+    assert not rows[NAMES[1]]["finished"] and rows[NAMES[1]]["env_steps"] == 0

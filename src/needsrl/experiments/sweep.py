@@ -272,19 +272,23 @@ class SweepProgress:
 def summary_rows(
     out: Path, spec: SweepSpec, runs: list[SweepRun], progress: SweepProgress, errors: dict
 ) -> list[dict[str, Any]]:
-    """One row per run: cell, seed, grid values, env-steps and its last metrics record."""
+    """One row per run: cell, seed, grid values, env-steps and its last metrics record.
+    A run's env-steps and whether it finished also come from its own log, which is newer
+    than this sweep's view when another process trains it."""
     rows = []
     for run in runs:
+        record = _last_record(out / run.name / "metrics.jsonl")
+        logged = int(record.get("global_step", 0)) if record else 0
         row = {
             "sweep": spec.name,
             "run": run.name,
             "cell": run.cell,
             "seed": run.seed,
             "values": run.values,
-            "env_steps": progress.steps[run.name],
+            "env_steps": max(progress.steps[run.name], logged),
             "total_env_steps": run.config.total_env_steps,
-            "finished": run.name in progress.done,
-            "metrics": _last_record(out / run.name / "metrics.jsonl"),
+            "finished": run.name in progress.done or logged >= run.config.total_env_steps,
+            "metrics": record,
         }
         if run.name in errors:
             row["error"] = f"{type(errors[run.name]).__name__}: {errors[run.name]}"

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import shutil
 import sys
 from pathlib import Path
 
@@ -157,7 +158,7 @@ def test_an_interrupted_run_resumes_as_if_never_stopped(local, tmp_path):
 def test_a_changed_spec_is_refused_by_name(local):
     out = local[0]
     changes = {
-        "seeds": dataclasses.replace(SPEC, seeds=(3, 4)),
+        "seeds": dataclasses.replace(SPEC, seeds=(4, 3)),  # added, but not after the saved
         "grid.team_agent.needs_mode": dataclasses.replace(
             SPEC, grid={"team_agent.needs_mode": ["all", "none"]}
         ),
@@ -170,6 +171,26 @@ def test_a_changed_spec_is_refused_by_name(local):
         with pytest.raises(InputError, match=f"differs from its sweep.yaml in {named};"):
             run_sweep(spec, out, progress=False)
     assert (out / SPEC_FILE).read_text() == saved
+
+
+def test_only_trains_the_runs_named_and_seeds_may_be_added(local, tmp_path, capsys):
+    out = tmp_path / "grown"
+    shutil.copytree(local[0], out)
+    grown = dataclasses.replace(SPEC, seeds=(3, 5))
+    before = {n: (out / n / "checkpoint.pt").stat().st_mtime_ns for n in NAMES}
+    rows = run_sweep(grown, out, workers=1, progress=False, only=["*=own-s5"])
+    assert [r["run"] for r in rows] == [*NAMES, "needs_mode=all-s5", "needs_mode=own-s5"]
+    assert [r["finished"] for r in rows] == [True, True, False, True]
+    assert not (out / "needs_mode=all-s5").exists()  # not asked for
+    assert before == {n: (out / n / "checkpoint.pt").stat().st_mtime_ns for n in NAMES}
+    assert load_spec(out / SPEC_FILE) == grown
+    with pytest.raises(InputError, match=r"--only: 'own-\*' matches no run of the sweep"):
+        run_sweep(grown, out, progress=False, only=["own-*"])
+    spec = tmp_path / "grown.yaml"
+    save_yaml(grown, spec)
+    args = ["sweep", str(spec), "--out", str(out), "--quiet", "--only", "needs_mode=all-*"]
+    assert main(args) == 0
+    assert "4 of 4 runs finished" in capsys.readouterr().out
 
 
 def test_ray_backend_gives_the_local_results(local, tmp_path, monkeypatch):

@@ -15,7 +15,12 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from needsrl.experiments.sweep import SUMMARY_FILE, run_sweep
 
     rows = run_sweep(
-        args.spec, args.out, workers=args.workers, backend=args.backend, progress=not args.quiet
+        args.spec,
+        args.out,
+        workers=args.workers,
+        backend=args.backend,
+        progress=not args.quiet,
+        only=args.only or (),
     )
     done = sum(r["finished"] for r in rows)
     print(f"sweep {args.out}: {done} of {len(rows)} runs finished; {args.out / SUMMARY_FILE}")
@@ -136,6 +141,12 @@ def add_experiment_commands(sub: Any) -> None:
         choices=["local", "ray"],
         default="local",
         help='local: a process pool; ray: Ray tasks at RAY_ADDRESS or a local instance (pip install -e ".[ray]")',
+    )
+    s.add_argument(
+        "--only",
+        nargs="+",
+        metavar="PATTERN",
+        help="train only the runs whose names match a pattern (e.g. 'needs_mode=all-*')",
     )
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.set_defaults(func=cmd_sweep)

@@ -4,12 +4,16 @@
 spec in ``OUT/sweep.yaml`` and every run's last metrics in ``OUT/summary.jsonl``. Running it
 again skips finished runs and resumes interrupted ones from their checkpoints (the
 trainer's own exact resume); a spec that changed is refused by name, as a resumed run's
-config is. Every run's config is built before any run starts, so a bad value stops the
-sweep before it trains anything.
+config is, except that seeds may be added after the saved ones (no finished run changes).
+``--only PATTERN`` trains just the runs whose names match (a shell-style pattern), so a
+sweep can be split between machines or its most wanted runs trained first. Every run's
+config is built before any run starts, so a bad value stops the sweep before it trains
+anything.
 """
 
 from __future__ import annotations
 
+import fnmatch
 import hashlib
 import itertools
 import json
@@ -170,17 +174,41 @@ def plan(spec: SweepSpec, source: str | Path = "spec") -> list[SweepRun]:
 
 def check_spec_file(out: Path, spec: SweepSpec) -> None:
     """Refuse a sweep folder made with another spec, naming the keys that differ; only the
-    base's resumable fields (``RESUMABLE``) may change, as on ``needsrl train --resume``."""
+    base's resumable fields (``RESUMABLE``) may change, as on ``needsrl train --resume``,
+    and seeds may be appended to the saved ones (their runs are new; none already trained
+    changes)."""
     path = out / SPEC_FILE
     if path.exists():
-        diff = config_differences(to_dict(load_yaml(SweepSpec, path)), to_dict(spec))
-        refused = [d for d in diff if d not in {f"base.{k}" for k in RESUMABLE}]
+        saved = load_yaml(SweepSpec, path)
+        diff = config_differences(to_dict(saved), to_dict(spec))
+        grown = tuple(spec.seeds[: len(saved.seeds)]) == tuple(saved.seeds)
+        allowed = {f"base.{k}" for k in RESUMABLE} | ({"seeds"} if grown else set())
+        refused = [d for d in diff if d not in allowed]
         if refused:
-            allowed = ", ".join(f"base.{k}" for k in RESUMABLE)
+            may = ", ".join(f"base.{k}" for k in RESUMABLE)
             raise InputError(
                 f"{out}: the spec differs from its {SPEC_FILE} in {', '.join(refused)}; "
-                f"only {allowed} may change: use a new --out for another sweep"
+                f"only {may} may change, and seeds be added after {list(saved.seeds)}: "
+                "use a new --out for another sweep"
             )
+
+
+def select(runs: list[SweepRun], only: tuple[str, ...] | list[str]) -> set[str]:
+    """The names of the runs that match any of the shell-style patterns ``only`` (every
+    run if none); a pattern that matches no run is refused, naming the runs there are."""
+    if not only:
+        return {run.name for run in runs}
+    names = [run.name for run in runs]
+    chosen: set[str] = set()
+    for pattern in only:
+        hits = fnmatch.filter(names, pattern)
+        if not hits:
+            raise InputError(
+                f"--only: {pattern!r} matches no run of the sweep; allowed: "
+                f"shell-style patterns over its runs {names}"
+            )
+        chosen.update(hits)
+    return chosen
 
 
 def _last_record(path: Path) -> dict[str, Any] | None:
@@ -307,9 +335,11 @@ def run_sweep(
     workers: int | None = None,
     backend: str = "local",
     progress: bool = True,
+    only: tuple[str, ...] | list[str] = (),
 ) -> list[dict[str, Any]]:
     """Train every run of ``spec`` not yet finished in ``out`` (``workers`` side by side,
-    default the machine's cores); returns the summary rows (also in summary.jsonl).
+    default the machine's cores), or only those whose names match a pattern of ``only``;
+    returns the summary rows of every run (also in summary.jsonl).
 
     A run that fails does not stop the others; afterwards a bad input among them raises
     :class:`InputError` naming the runs, and any other exception is re-raised as it is.
@@ -325,6 +355,7 @@ def run_sweep(
     if out.exists() and not out.is_dir():
         raise InputError(f"--out: {out} is a file; allowed: a sweep folder (created if missing)")
     runs = plan(spec, source)
+    chosen = select(runs, only)
     check_spec_file(out, spec)
     steps, done, jobs = {}, set(), []
     for run in runs:  # every checkpoint is checked against its run's config before training
@@ -334,8 +365,8 @@ def run_sweep(
         steps[run.name] = counters["env_steps"] if counters else 0
         if counters is not None and is_finished(run.config, counters):
             done.add(run.name)
-        elif in_use(folder):
-            continue  # another sweep or trainer has it
+        elif run.name not in chosen or in_use(folder):
+            continue  # not asked for, or another sweep or trainer has it
         else:
             jobs.append(Job(run.name, folder, run.config, resume=saved))
     out.mkdir(parents=True, exist_ok=True)  # only once nothing refuses the sweep

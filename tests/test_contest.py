@@ -203,7 +203,7 @@ def test_bench_contest_scores_every_match_on_every_layout_family(tiny_run):
 
 
 def test_intervals_over_seeds_are_students_t():
-    from needsrl.experiments.stats import mean_interval
+    from needsrl.experiments.stats import RATE, mean_interval
 
     text = mean_interval([1.0, 2.0, 3.0, 10.0])
     mean, low, high = (
@@ -218,6 +218,10 @@ def test_intervals_over_seeds_are_students_t():
     )
     assert mean_interval([5.0]) == "5.00"
     assert mean_interval([2.0, 2.0]) == "2.00 [2.00, 2.00]"
+    # A rate's interval stops at the rate's range; its mean and the other end do not move.
+    rates = [1.0, 1.0, 0.8]
+    assert mean_interval(rates) == "0.93 [0.65, 1.22]"
+    assert mean_interval(rates, bounds=RATE) == "0.93 [0.65, 1.00]"
 
 
 def test_the_privileged_target_reads_the_pursuers_offsets():

@@ -22,7 +22,7 @@ from typing import Any
 from needsrl.bench.env_bench import machine
 from needsrl.configs import apply_overrides, cached_json, to_dict
 from needsrl.experiments.evaluate import evaluate_run, evaluate_scripted, load_run
-from needsrl.experiments.stats import mean_interval
+from needsrl.experiments.stats import RATE, mean_interval
 
 LAYOUT_FAMILIES: dict[str, dict[str, Any]] = {
     "dense": {"n_obstacles": 28},
@@ -140,7 +140,7 @@ def run_contest_bench(runs: list[Path], episodes: int = 100) -> str:
     for (group, match, world), rows in cells.items():
         lines.append(
             f"| {group} | {len(rows)} | {match} | {world} | "
-            f"{mean_interval([r['success'] for r in rows])} | "
+            f"{mean_interval([r['success'] for r in rows], bounds=RATE)} | "
             f"{mean_interval([r['team_return'] for r in rows])} |"
         )
     for run in runs:

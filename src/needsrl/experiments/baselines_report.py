@@ -16,7 +16,7 @@ from needsrl.experiments.baselines_scores import TARGETS, TEAM
 from needsrl.experiments.claims import final_return
 from needsrl.experiments.evaluate import EVAL_SEED
 from needsrl.experiments.fig4 import seed_band
-from needsrl.experiments.stats import t_interval
+from needsrl.experiments.stats import RATE, t_interval
 
 LABELS = {
     "needsrl": "needsrl (needs-guided independent PPO)",
@@ -24,6 +24,8 @@ LABELS = {
     "mappo": "BenchMARL MAPPO",
 }
 METRICS = ("success_rate", "tracked_fraction", "team_return")
+RATES = {"success_rate": RATE, "tracked_fraction": RATE}
+"""The metrics that are rates: their intervals are cut to [0, 1]."""
 Curve = tuple[np.ndarray, np.ndarray]
 
 
@@ -35,8 +37,8 @@ def benchmarl_curve(folder: Path) -> Curve:
     return steps.astype(np.float64), values
 
 
-def _stat(values: list[float]) -> dict[str, Any]:
-    mean, low, high = t_interval(values)
+def _stat(values: list[float], bounds: tuple[float, float] | None = None) -> dict[str, Any]:
+    mean, low, high = t_interval(values, bounds=bounds)
     return {"mean": mean, "low": low, "high": high, "seeds": values}
 
 
@@ -47,7 +49,10 @@ def summarize(runs: dict[str, list[dict]]) -> dict[str, dict[str, dict[str, Any]
     for name in (*TARGETS, TEAM):
         metrics = (*METRICS, "target_return") if name == TEAM else METRICS
         out[name] = {
-            m: {k: _stat([r["evaluations"][name][k] for r in runs[m]]) for k in metrics}
+            m: {
+                k: _stat([r["evaluations"][name][k] for r in runs[m]], RATES.get(k))
+                for k in metrics
+            }
             for m in METHODS
         }
     return out

@@ -202,7 +202,7 @@ def _measure(
             joint,
         )
     )
-    v, lo, hi = t_interval(success["own"], success["others"])
+    v, lo, hi = t_interval(success["own"], success["others"], bounds=(-1.0, 1.0))
     out.append(
         Claim(
             "Own-Needs' mean success is above Others-Needs'",

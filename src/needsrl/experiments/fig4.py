@@ -38,7 +38,7 @@ from needsrl.experiments.claims import (
     sample_mean,
 )
 from needsrl.experiments.evaluate import evaluate_run
-from needsrl.experiments.stats import t_interval
+from needsrl.experiments.stats import RATE, t_interval
 from needsrl.experiments.sweep import SweepSpec, plan, run_sweep
 
 VARIANTS = ("all", "own", "others", "none")
@@ -186,7 +186,7 @@ def plot_success(success: dict[str, dict[str, list[float]]], path: Path) -> None
     for ax, opponent in zip(axes, OPPONENTS, strict=True):
         for i, variant in enumerate(VARIANTS):
             values = success[opponent][variant]
-            m, lo, hi = t_interval(values)
+            m, lo, hi = t_interval(values, bounds=RATE)
             ax.scatter(np.full(len(values), i) + np.linspace(-0.1, 0.1, len(values)), values, s=14)
             ax.errorbar(i + 0.25, m, yerr=[[m - lo], [hi - m]], fmt="o", color="black", capsize=3)
         ax.set_xticks(range(len(VARIANTS)), [v.capitalize() for v in VARIANTS])

@@ -15,11 +15,28 @@ from collections.abc import Sequence
 import numpy as np
 from scipy import stats
 
+RATE = (0.0, 1.0)
+"""The range of a success rate or tracked fraction (``bounds`` of a rate's interval)."""
 
-def t_interval(x: Sequence[float], y: Sequence[float] | None = None) -> tuple:
+
+def t_interval(
+    x: Sequence[float],
+    y: Sequence[float] | None = None,
+    bounds: tuple[float, float] | None = None,
+) -> tuple:
     """``(value, low, high)``: the mean of ``x`` (or, given ``y``, the difference of the
     means) and its 95% t interval: Student's for one sample, Welch's for two independent
-    ones. Samples without spread give a point interval."""
+    ones. Samples without spread give a point interval. ``bounds``: the range the mean
+    lies in (``RATE`` for a rate; for a difference of rates, ``(-1, 1)``), which the
+    interval is cut to: a symmetric t interval of rates near 1 reaches past 1, where the
+    mean cannot be."""
+    value, low, high = _t_interval(x, y)
+    if bounds is not None:
+        low, high = max(low, bounds[0]), min(high, bounds[1])
+    return value, low, high
+
+
+def _t_interval(x: Sequence[float], y: Sequence[float] | None) -> tuple:
     a = np.asarray(x, dtype=np.float64)
     b = None if y is None else np.asarray(y, dtype=np.float64)
     value = float(a.mean() - (0.0 if b is None else b.mean()))
@@ -34,12 +51,14 @@ def t_interval(x: Sequence[float], y: Sequence[float] | None = None) -> tuple:
     return value, float(ci.low), float(ci.high)
 
 
-def mean_interval(values: Sequence[float], digits: int = 2) -> str:
+def mean_interval(
+    values: Sequence[float], digits: int = 2, bounds: tuple[float, float] | None = None
+) -> str:
     """``mean [low, high]``: the mean of ``values`` and its 95% Student's t interval (one
-    value: the mean alone; all equal: a point interval)."""
+    value: the mean alone; all equal: a point interval), cut to ``bounds`` if given."""
     x = np.asarray(values, dtype=np.float64)
     f = f"{{:.{digits}f}}"
     if len(x) < 2:
         return f.format(x.mean())
-    mean, low, high = t_interval(x)
+    mean, low, high = t_interval(x, bounds=bounds)
     return f"{f.format(mean)} [{f.format(low)}, {f.format(high)}]"

@@ -40,11 +40,35 @@ def test_a_trainer_refuses_a_run_in_use_before_building_a_world(tmp_path, monkey
         with pytest.raises(RunInUse, match="in use by another process"):
             Trainer(small(), tmp_path)
     held.release()
-    t = Trainer(small(), tmp_path)  # free again: it trains, and holds the folder meanwhile
-    assert in_use(tmp_path)
-    t.run(progress=False)
-    t.close()
+    with Trainer(small(), tmp_path) as t:  # free again: it trains, holding the folder
+        assert in_use(tmp_path)
+        t.run(progress=False)
     assert not in_use(tmp_path) and (tmp_path / "checkpoint.pt").exists()
+
+
+def test_a_run_that_cannot_be_built_leaves_its_folder_and_threads_as_they_were(
+    tmp_path, monkeypatch
+):
+    import torch
+
+    threads, closed = torch.get_num_threads(), []
+
+    class World:
+        def __init__(self, *args, **kwargs):
+            pass
+
+        def close(self):
+            closed.append(True)
+
+    def broken(self, saved, frozen):
+        raise RuntimeError("build failed")
+
+    monkeypatch.setattr(trainer_module, "VectorTrackingEnv", World)
+    monkeypatch.setattr(Trainer, "_build", broken)
+    with pytest.raises(RuntimeError, match="build failed"):
+        Trainer(small(), tmp_path)
+    assert closed == [True] and not in_use(tmp_path)
+    assert torch.get_num_threads() == threads
 
 
 def test_a_sweep_leaves_a_run_in_use_to_its_owner(tmp_path):

@@ -105,9 +105,8 @@ def _timed_updates(cfg: TrainConfig, updates: int) -> list[dict[str, float]]:
     out = Path(tempfile.mkdtemp(prefix="needsrl-bench-"))
     try:
         warm = apply_overrides(cfg, {"total_env_steps": cfg.env_steps_per_update * (updates + 1)})
-        trainer = Trainer(warm, out)
-        history = trainer.run(progress=False)[1:]
-        trainer.close()
+        with Trainer(warm, out) as trainer:
+            history = trainer.run(progress=False)[1:]
     finally:
         shutil.rmtree(out, ignore_errors=True)
     return history
@@ -189,9 +188,8 @@ def run_learn_bench(
         budget = {"max_minutes": None, "total_env_steps": env_steps}
     cfg = apply_overrides(TrainConfig(), {**budget, "env.scenario": scenario})
     t0 = time.perf_counter()
-    trainer = Trainer(cfg, out)
-    trainer.run(progress=False)
-    trainer.close()
+    with Trainer(cfg, out) as trainer:
+        trainer.run(progress=False)
     wall = time.perf_counter() - t0
     learned = [
         evaluate_run(out, episodes, "evasive", sampled=s, checkpoint=c)

@@ -148,11 +148,8 @@ def cmd_train(args: argparse.Namespace) -> int:
             )
         cfg = load_yaml(TrainConfig, args.config) if args.config else TrainConfig()
     cfg = apply_overrides(cfg, parse_cli_overrides(args.overrides))
-    trainer = Trainer(cfg, out, resume=args.resume is not None)
-    try:
+    with Trainer(cfg, out, resume=args.resume is not None) as trainer:
         history = trainer.run(progress=not args.quiet)
-    finally:
-        trainer.close()
     last = history[-1] if history else {}
     print(
         f"run {out}: {trainer.update} updates, {trainer.env_steps} env-steps, "

@@ -66,10 +66,8 @@ def run_cell(folder: str, config: TrainConfig, resume: bool) -> dict[str, Any]:
             "finished": False,
             "elsewhere": True,
         }
-    try:  # in a pool worker, the pool's stop event stops it too (SIGINT to the parent only)
+    with trainer:  # in a pool worker, the pool's stop event stops it too (SIGINT: parent)
         trainer.run(progress=False, stop_when=stop_requested)
-    finally:
-        trainer.close()
     counters = {"update": trainer.update, "env_steps": trainer.env_steps}
     counters["elapsed"] = trainer.elapsed
     return {**counters, "finished": is_finished(config, counters)}

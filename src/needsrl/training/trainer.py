@@ -10,6 +10,7 @@ resumed run always continues from a state that existed, exactly as an uninterrup
 
 from __future__ import annotations
 
+import contextlib
 import os
 import resource
 import signal
@@ -56,29 +57,31 @@ class Trainer:
         (the tests use a memory task); it must hold ``cfg.num_envs`` worlds."""
         self.cfg, self.out = cfg, Path(out_dir)
         self.lock = RunLock(self.out)  # first: another process may be writing this folder
-        try:  # everything that can refuse the run is read before the worlds are built
+        with contextlib.ExitStack() as undo:  # undone only if the run cannot be built
+            undo.callback(self.lock.release)
+            # Everything that can refuse the run is read before the worlds are built.
             saved = read_resume(self.out, cfg) if resume else None
             frozen = read_frozen(cfg) if cfg.target == "frozen" else None
-        except BaseException:
-            self.lock.release()
-            raise
-        # More threads than cores only slow down; a config from a larger machine still runs.
-        self.threads = min(cfg.torch_threads, os.cpu_count() or 1)
-        # Inference runs on one thread: the batched networks gain under 5% from a second,
-        # and with another process busy on the cores the second thread's barrier waits
-        # slowed it 80x (BENCHMARKS.md). The updates use ``self.threads`` (see learn).
-        self._caller_threads = torch.get_num_threads()  # restored by close()
-        torch.set_num_threads(1)
-        torch.manual_seed(cfg.seed)
-        scripted = cfg.target if cfg.target not in ("learn", "frozen") else None
-        self.env = env or VectorTrackingEnv(cfg.env, cfg.num_envs, target_policy=scripted)
-        try:
+            # More threads than cores only slow down; a larger machine's config still runs.
+            self.threads = min(cfg.torch_threads, os.cpu_count() or 1)
+            # Inference runs on one thread: the batched networks gain under 5% from a
+            # second, and with another process busy on the cores the second thread's
+            # barrier waits slowed it 80x (BENCHMARKS.md). Updates use ``self.threads``.
+            self._caller_threads = torch.get_num_threads()  # restored by close()
+            torch.set_num_threads(1)
+            undo.callback(torch.set_num_threads, self._caller_threads)
+            torch.manual_seed(cfg.seed)
+            scripted = cfg.target if cfg.target not in ("learn", "frozen") else None
+            self.env = env or VectorTrackingEnv(cfg.env, cfg.num_envs, target_policy=scripted)
+            undo.callback(self.env.close)
             self._build(saved, frozen)
-        except BaseException:
-            torch.set_num_threads(self._caller_threads)
-            self.env.close()
-            self.lock.release()
-            raise
+            undo.pop_all()
+
+    def __enter__(self) -> Trainer:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
 
     def _build(self, saved: dict | None, frozen: dict | None) -> None:
         cfg, n = self.cfg, self.cfg.num_envs

@@ -46,8 +46,9 @@ def test_a_trainer_refuses_a_run_in_use_before_building_a_world(tmp_path, monkey
     assert not in_use(tmp_path) and (tmp_path / "checkpoint.pt").exists()
 
 
+@pytest.mark.parametrize("fails", ["world", "build"])
 def test_a_run_that_cannot_be_built_leaves_its_folder_and_threads_as_they_were(
-    tmp_path, monkeypatch
+    tmp_path, monkeypatch, fails
 ):
     import torch
 
@@ -55,7 +56,8 @@ def test_a_run_that_cannot_be_built_leaves_its_folder_and_threads_as_they_were(
 
     class World:
         def __init__(self, *args, **kwargs):
-            pass
+            if fails == "world":
+                raise RuntimeError("world failed")
 
         def close(self):
             closed.append(True)
@@ -65,10 +67,14 @@ def test_a_run_that_cannot_be_built_leaves_its_folder_and_threads_as_they_were(
 
     monkeypatch.setattr(trainer_module, "VectorTrackingEnv", World)
     monkeypatch.setattr(Trainer, "_build", broken)
-    with pytest.raises(RuntimeError, match="build failed"):
-        Trainer(small(), tmp_path)
-    assert closed == [True] and not in_use(tmp_path)
-    assert torch.get_num_threads() == threads
+    torch.set_num_threads(3)  # not the trainer's 1, so a thread count left behind shows
+    try:
+        with pytest.raises(RuntimeError, match=f"{fails} failed"):
+            Trainer(small(), tmp_path)
+        assert torch.get_num_threads() == 3 and not in_use(tmp_path)
+        assert closed == ([True] if fails == "build" else [])
+    finally:
+        torch.set_num_threads(threads)
 
 
 def test_a_sweep_leaves_a_run_in_use_to_its_owner(tmp_path):

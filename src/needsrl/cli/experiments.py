@@ -145,8 +145,10 @@ def add_experiment_commands(sub: Any) -> None:
     s.add_argument(
         "--only",
         nargs="+",
+        action="extend",
         metavar="PATTERN",
-        help="train only the runs whose names match a pattern (e.g. 'needs_mode=all-*')",
+        help="train only the runs whose names match a pattern (e.g. 'needs_mode=all-*'; "
+        "after the spec, or once per pattern)",
     )
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.set_defaults(func=cmd_sweep)

@@ -188,9 +188,18 @@ def check_spec_file(out: Path, spec: SweepSpec) -> None:
             may = ", ".join(f"base.{k}" for k in RESUMABLE)
             raise InputError(
                 f"{out}: the spec differs from its {SPEC_FILE} in {', '.join(refused)}; "
-                f"only {may} may change, and seeds be added after {list(saved.seeds)}: "
-                "use a new --out for another sweep"
+                f"only {may} may change, and seeds may be added after {list(saved.seeds)}: "
+                "use a new --out for another sweep (or --only to train some of its runs)"
             )
+
+
+def _has_more_seeds(path: Path, spec: SweepSpec) -> bool:
+    """Whether the saved spec at ``path`` has every seed of ``spec`` and more: another
+    sweep of the folder added seeds after this one checked it, and keeps its record."""
+    if not path.exists():
+        return False
+    saved = tuple(load_yaml(SweepSpec, path).seeds)
+    return len(saved) > len(spec.seeds) and saved[: len(spec.seeds)] == tuple(spec.seeds)
 
 
 def select(runs: list[SweepRun], only: tuple[str, ...] | list[str]) -> set[str]:
@@ -230,8 +239,10 @@ def _last_record(path: Path) -> dict[str, Any] | None:
 
 
 class SweepProgress:
-    """The sweep's tqdm bar: the env-steps of all runs (its rate: the sweep's env-steps/s),
-    with runs done, running and left; a thread reads the run folders every second."""
+    """The sweep's tqdm bar: the env-steps of its runs (its rate: the sweep's env-steps/s),
+    with runs done, running and left; a thread reads the run folders every second. Its
+    runs are those this sweep trains and those finished: not the runs ``--only`` left out
+    or another process holds."""
 
     def __init__(
         self, out: Path, runs: list[SweepRun], steps: dict[str, int], done: set[str], workers: int
@@ -370,9 +381,11 @@ def run_sweep(
         else:
             jobs.append(Job(run.name, folder, run.config, resume=saved))
     out.mkdir(parents=True, exist_ok=True)  # only once nothing refuses the sweep
-    save_yaml(spec, out / SPEC_FILE)  # (a resumable field of the base may have changed)
+    if not _has_more_seeds(out / SPEC_FILE, spec):  # a sweep that added seeds meanwhile
+        save_yaml(spec, out / SPEC_FILE)  # (a resumable field of the base may have changed)
     workers = min(workers, max(len(jobs), 1))
-    bar = SweepProgress(out, runs, steps, done, workers)
+    mine = {job.name for job in jobs} | done
+    bar = SweepProgress(out, [r for r in runs if r.name in mine], steps, done, workers)
     errors: dict[str, BaseException] = {}
     summary = out / SUMMARY_FILE
 
@@ -398,7 +411,7 @@ def run_sweep(
         # Also after a stop: a run stopped by a second Ctrl-C was never reported.
         rows = summary_rows(out, spec, runs, bar, errors)
         write_summary(summary, rows)
-    raise_failures(errors, len(runs), "runs")
+    raise_failures(errors, len(jobs), "runs")
     return rows
 
 

@@ -398,9 +398,12 @@ class Trainer:
         return history
 
     def close(self) -> None:
-        torch.set_num_threads(self._caller_threads)
-        self.env.close()
-        self.selector.close()
-        if self.pool is not None:
-            self.pool.shutdown()
-        self.lock.release()
+        """Close the worlds, the selector and the update threads, restore the caller's
+        thread count and free the run folder: each even if one before it fails."""
+        with contextlib.ExitStack() as stack:  # its callbacks run last first: the lock last
+            stack.callback(self.lock.release)
+            stack.callback(torch.set_num_threads, self._caller_threads)
+            if self.pool is not None:
+                stack.callback(self.pool.shutdown)
+            stack.callback(self.selector.close)
+            stack.callback(self.env.close)

@@ -1,11 +1,17 @@
 #!/usr/bin/env bash
 # The long runs behind issues 9-11; each step resumes where it stopped.
 # Start it detached so that Ctrl-C reaches its process group:
-#   setsid nohup scripts/queue.sh > queue.log 2>&1 &   ...   kill -INT -- -PGID
+#   setsid nohup scripts/queue.sh > queue.log 2>&1 &
+# Stop it: touch results/queue.stop; kill -INT -- -PGID. A lane runs in the background,
+# where SIGINT is ignored, so only its running sweep stops on the signal (saving its runs,
+# exit 0); the stop file keeps the lane from starting its next step.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BIN=${BIN:-.venv/bin}
-sweep() { $BIN/needsrl sweep "specs/$1.yaml" --out "results/$1" --workers 1 --quiet; }
+STOP=results/queue.stop
+rm -f "$STOP"
+step() { [ ! -e "$STOP" ] || exit 0; "$@"; }
+sweep() { step $BIN/needsrl sweep "specs/$1.yaml" --out "results/$1" --workers 1 --quiet; }
 # Two lanes side by side (one core each) run the same list; each run's folder is locked
 # while it trains, so two sweeps of one folder share its runs and a lane that finds nothing
 # left in one sweep moves on to the next. In order:
@@ -18,11 +24,11 @@ sweep() { $BIN/needsrl sweep "specs/$1.yaml" --out "results/$1" --workers 1 --qu
 # target_vs_script were left part-way: their finished runs answered their question).
 fig4=results/fig4/runs
 lane() {
-  $BIN/needsrl sweep $fig4/sweep.yaml --out $fig4 --workers 1 --quiet \
+  step $BIN/needsrl sweep $fig4/sweep.yaml --out $fig4 --workers 1 --quiet \
     --only 'needs_mode=all-s3' 'needs_mode=all-s4'
   sweep gae_lambda
   sweep selfplay_lambda
-  $BIN/needsrl sweep $fig4/sweep.yaml --out $fig4 --workers 1 --quiet
+  step $BIN/needsrl sweep $fig4/sweep.yaml --out $fig4 --workers 1 --quiet
   sweep occluded_lambda
 }
 lane &
@@ -31,6 +37,6 @@ sleep 120  # by then lane 1 holds its run: this lane takes the next one
 lane
 wait $lane1
 # Issue 10: Fig. 4's figures and claims (its runs are finished by now), then Fig. 3.
-$BIN/needsrl reproduce fig4 --out results/fig4 --workers 2 --quiet
-$BIN/needsrl reproduce fig3 --out results/fig3 --sweep results/fig4 --quiet
-$BIN/needsrl reproduce baselines --out results/baselines --workers 2  # issue 11 (~3 h)
+step $BIN/needsrl reproduce fig4 --out results/fig4 --workers 2 --quiet
+step $BIN/needsrl reproduce fig3 --out results/fig3 --sweep results/fig4 --quiet
+step $BIN/needsrl reproduce baselines --out results/baselines --workers 2  # issue 11 (~3 h)

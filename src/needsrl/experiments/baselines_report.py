@@ -16,7 +16,7 @@ from needsrl.experiments.baselines_scores import TARGETS, TEAM
 from needsrl.experiments.claims import final_return
 from needsrl.experiments.evaluate import EVAL_SEED
 from needsrl.experiments.fig4 import seed_band
-from needsrl.experiments.stats import RATE, t_interval
+from needsrl.experiments.stats import BOUNDS, t_interval
 
 LABELS = {
     "needsrl": "needsrl (needs-guided independent PPO)",
@@ -24,8 +24,6 @@ LABELS = {
     "mappo": "BenchMARL MAPPO",
 }
 METRICS = ("success_rate", "tracked_fraction", "team_return")
-RATES = {"success_rate": RATE, "tracked_fraction": RATE}
-"""The metrics that are rates: their intervals are cut to [0, 1]."""
 Curve = tuple[np.ndarray, np.ndarray]
 
 
@@ -50,7 +48,7 @@ def summarize(runs: dict[str, list[dict]]) -> dict[str, dict[str, dict[str, Any]
         metrics = (*METRICS, "target_return") if name == TEAM else METRICS
         out[name] = {
             m: {
-                k: _stat([r["evaluations"][name][k] for r in runs[m]], RATES.get(k))
+                k: _stat([r["evaluations"][name][k] for r in runs[m]], BOUNDS.get(k))
                 for k in metrics
             }
             for m in METHODS

@@ -24,13 +24,11 @@ from tqdm import tqdm
 
 from needsrl.configs import InputError, write_text_atomic
 from needsrl.experiments.evaluate import evaluate_run, load_run
-from needsrl.experiments.stats import RATE, mean_interval
+from needsrl.experiments.stats import BOUNDS, mean_interval
 
 CACHE = "crossplay.json"
 METRICS = ("success_rate", "tracked_fraction", "team_return")
 """What each pair reports (the summary of its evaluation episodes)."""
-BOUNDS = {"success_rate": RATE, "tracked_fraction": RATE, "team_return": None}
-"""The range each metric's mean lies in (its interval is cut to it)."""
 _SEEDED = re.compile(r"^(?P<variant>.+)-s(?P<seed>\d+)$")
 
 
@@ -150,7 +148,7 @@ def crossplay_report(rows: list[dict[str, Any]], episodes: int) -> str:
     ]
     by_metric = {m: _grouped(rows, m) for m in METRICS}
     for t, g in sorted(by_metric["team_return"]):
-        cells = [mean_interval(by_metric[m][t, g], bounds=BOUNDS[m]) for m in METRICS]
+        cells = [mean_interval(by_metric[m][t, g], bounds=BOUNDS.get(m)) for m in METRICS]
         lines.append(
             f"| {t} | {g} | {len(by_metric['team_return'][t, g])} | " + " | ".join(cells) + " |"
         )

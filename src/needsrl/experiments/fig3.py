@@ -43,7 +43,7 @@ from needsrl.env.core import acting_robots
 from needsrl.env.vector import VectorTrackingEnv
 from needsrl.experiments.episodes import NetworkActor
 from needsrl.experiments.evaluate import EVAL_SEED, load_agents, load_run, opponent, parse_shares
-from needsrl.experiments.stats import RATE, mean_interval
+from needsrl.experiments.stats import BOUNDS, mean_interval
 from needsrl.experiments.trajectories import mean_path_distance, play_paths
 from needsrl.training.config import TrainConfig
 from needsrl.world.config import TEAM
@@ -62,8 +62,6 @@ NUM_ENVS = 25
 """Worlds per batch, as ``evaluate_run``'s default (the results do not depend on it)."""
 METRICS = ("path_distance", "tracked_fraction", "success_rate", "team_return")
 """What each cell records per run."""
-BOUNDS = {"path_distance": (0.0, np.inf), "tracked_fraction": RATE, "success_rate": RATE}
-"""The range each reported metric's mean lies in (its interval is cut to it)."""
 
 
 @dataclass(frozen=True)
@@ -363,7 +361,7 @@ def fig3_markdown(result: dict[str, Any]) -> str:
         ]
         for c in [result["reference"], *panel["cells"]]:
             shares = [f"{x:g}" for x in c["shares"]] if c["shares"] else ["-"] * 3
-            nums = [mean_interval(c["per_run"][m], bounds=BOUNDS[m]) for m in METRICS[:3]]
+            nums = [mean_interval(c["per_run"][m], bounds=BOUNDS.get(m)) for m in METRICS[:3]]
             lines.append(f"| {c['held'] or 'reference'} | {' | '.join(shares + nums)} |")
     return "\n".join(lines) + "\n"
 

@@ -17,6 +17,12 @@ from scipy import stats
 
 RATE = (0.0, 1.0)
 """The range of a success rate or tracked fraction (``bounds`` of a rate's interval)."""
+BOUNDS: dict[str, tuple[float, float]] = {
+    "success_rate": RATE,
+    "tracked_fraction": RATE,
+    "path_distance": (0.0, float("inf")),
+}
+"""The range of each bounded metric the reports summarise, by its name (``BOUNDS.get``)."""
 
 
 def t_interval(

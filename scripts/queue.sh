@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The long runs behind issues 9-11; each step resumes where it stopped.
+# The long runs behind issue 10; each step resumes where it stopped.
 # Start it detached so that Ctrl-C reaches its process group:
 #   setsid nohup scripts/queue.sh > queue.log 2>&1 &
 # Stop it: touch results/queue.stop; kill -INT -- -PGID. A lane runs in the background,
@@ -11,32 +11,27 @@ BIN=${BIN:-.venv/bin}
 STOP=results/queue.stop
 rm -f "$STOP"
 step() { [ ! -e "$STOP" ] || exit 0; "$@"; }
-sweep() { step $BIN/needsrl sweep "specs/$1.yaml" --out "results/$1" --workers 1 --quiet; }
-# Two lanes side by side (one core each) run the same list; each run's folder is locked
-# while it trains, so two sweeps of one folder share its runs and a lane that finds nothing
-# left in one sweep moves on to the next. In order:
-# - Issue 9: does GAE lambda 0.5 beat the default at Fig. 4's five seeds? The default's
-#   seeds 3 and 4 (Fig. 4's All-Needs runs, first with --only), lambda 0.5 at the same seeds.
-# - Issue 9: self-play at lambda 0.5 (no scripted opponent anywhere) against gae_lambda.
-# - Issue 10: the rest of Fig. 4 (five seeds).
-# - Issue 9: the occluded scenario at lambda 0.5 against results/occluded.
-# BENCHMARKS.md says what the earlier sweeps of this queue showed (target_reward_ladder and
-# target_vs_script were left part-way: their finished runs answered their question).
 fig4=results/fig4/runs
+# Fig. 4's spec, as `reproduce fig4` writes it, so that the lanes can take its runs in an
+# order of their own before the pipeline itself runs.
+$BIN/python -c "
+from needsrl.configs import save_yaml; from needsrl.experiments.fig4 import fig4_spec
+from pathlib import Path; Path('$fig4').mkdir(parents=True, exist_ok=True)
+p = Path('$fig4/sweep.yaml'); p.exists() or save_yaml(fig4_spec(2_000_000, 5), p)"
+fig4_only() { step $BIN/needsrl sweep $fig4/sweep.yaml --out $fig4 --workers 1 --quiet --only "$@"; }
+# Two lanes side by side (one core each) run the same list; each run's folder is locked
+# while it trains, so two sweeps of one folder share its runs. Run folders do not outlive a
+# session on this machine, so the order is what a session can finish: All-Needs' five
+# seeds first (Fig. 3 is drawn from their checkpoints), then the other variants seed by
+# seed, so that every variant gains seeds at the same pace.
 lane() {
-  step $BIN/needsrl sweep $fig4/sweep.yaml --out $fig4 --workers 1 --quiet \
-    --only 'needs_mode=all-s3' 'needs_mode=all-s4'
-  sweep gae_lambda
-  sweep selfplay_lambda
-  step $BIN/needsrl sweep $fig4/sweep.yaml --out $fig4 --workers 1 --quiet
-  sweep occluded_lambda
+  fig4_only 'needs_mode=all-*'
+  for s in 0 1 2 3 4; do fig4_only "needs_mode=*-s$s"; done
 }
 lane &
 lane1=$!
 sleep 120  # by then lane 1 holds its run: this lane takes the next one
 lane
 wait $lane1
-# Issue 10: Fig. 4's figures and claims (its runs are finished by now), then Fig. 3.
 step $BIN/needsrl reproduce fig4 --out results/fig4 --workers 2 --quiet
 step $BIN/needsrl reproduce fig3 --out results/fig3 --sweep results/fig4 --quiet
-step $BIN/needsrl reproduce baselines --out results/baselines --workers 2  # issue 11 (~3 h)

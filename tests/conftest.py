@@ -27,3 +27,18 @@ def env():
     e = make_env(EnvConfig())
     yield e
     e.close()
+
+
+QUICK_FIG4 = ["--quick", "--seeds", "2", "--episodes", "2", "--workers", "1", "--quiet"]
+"""``reproduce fig4``'s options for the tiny pipeline the tests share."""
+
+
+@pytest.fixture(scope="session")
+def quick_fig4(tmp_path_factory):
+    """A quick ``reproduce fig4`` (2 seeds a variant), trained and drawn once per session:
+    tests read it or copy it, and must not change what is in it."""
+    from needsrl.cli.main import main
+
+    out = tmp_path_factory.mktemp("quick_fig4") / "fig4"
+    assert main(["reproduce", "fig4", "--out", str(out), *QUICK_FIG4]) == 0
+    return out

@@ -102,10 +102,11 @@ def test_equal_variants_are_inconclusive_and_a_curve_that_never_arrives_is_censo
         fig4_claims({v: same[v] for v in ("all", "own", "others")}, {v: [1.0] for v in same})
 
 
-def test_reproduce_fig4_quick_writes_figures_and_claims_and_resumes(tmp_path, monkeypatch):
-    out = tmp_path / "fig4"
+def test_reproduce_fig4_quick_writes_figures_and_claims_and_resumes(
+    quick_fig4, tmp_path, monkeypatch
+):
+    out = quick_fig4  # drawn by `reproduce fig4 --quick --seeds 2` (conftest.py)
     args = ["reproduce", "fig4", "--out", str(out), "--quick", "--seeds", "2"]
-    assert main([*args, "--episodes", "2", "--workers", "1", "--quiet"]) == 0
     for name in ("fig4a.png", "fig4b.png", "fig4c.png", "claims.md", "claims.json", "fig4.json"):
         assert (out / name).stat().st_size > 0, name
     result = json.loads((out / "fig4.json").read_text())

@@ -1,5 +1,5 @@
-"""``needsrl sweep``, ``needsrl reproduce fig3|fig4|baselines`` and ``needsrl crossplay``:
-many runs."""
+"""``needsrl sweep``, ``needsrl reproduce fig3|fig4|baselines``, ``needsrl crossplay`` and
+``needsrl archive``: many runs."""
 
 from __future__ import annotations
 
@@ -53,6 +53,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
             quick=args.quick,
             progress=not args.quiet,
             overrides=parse_cli_overrides(args.overrides),
+            train=not args.no_train,
             **({"env_steps": steps} if steps else {}),
         )
         print((args.out / "claims.md").read_text())
@@ -61,6 +62,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         return 0
     from needsrl.experiments.fig3 import all_needs_runs, run_fig3
 
+    if args.no_train:
+        raise InputError("reproduce fig3: got --no-train; allowed: only with fig4")
     if args.runs and args.sweep:
         raise InputError("reproduce fig3: --runs or --sweep, not both")
     if not (args.runs or args.sweep):
@@ -91,6 +94,7 @@ def cmd_baselines(args: argparse.Namespace) -> int:
         "--backend": args.backend != "local",
         "--sweep": args.sweep is not None,
         "--runs": args.runs is not None,
+        "--no-train": args.no_train,
     }
     if any(given.values()):
         others = ", ".join(k for k, v in given.items() if v)
@@ -123,6 +127,16 @@ def cmd_crossplay(args: argparse.Namespace) -> int:
 
     print(run_crossplay(args.sweep, episodes=args.episodes, progress=not args.quiet))
     print(f"\n{args.sweep / 'crossplay.md'}, {args.sweep / 'crossplay.png'}")
+    return 0
+
+
+def cmd_archive(args: argparse.Namespace) -> int:
+    from needsrl.experiments.records import archive_sweep
+
+    names = archive_sweep(args.sweep, args.out)
+    print(f"{args.out}: records of {len(names)} finished runs of {args.sweep}")
+    for name in names:
+        print(f"  {name}")
     return 0
 
 
@@ -192,8 +206,22 @@ def add_experiment_commands(sub: Any) -> None:
     r.add_argument("--sweep", type=Path, help="fig3: a fig4 folder whose All-Needs runs to use")
     r.add_argument("--runs", type=Path, nargs="+", help="fig3: All-Needs run folders")
     r.add_argument("--quick", action="store_true", help="the same pipeline on a tiny budget")
+    r.add_argument(
+        "--no-train",
+        action="store_true",
+        help="fig4: train nothing; draw from the runs (or records) finished so far",
+    )
     r.add_argument("--quiet", action="store_true", help="no progress bars")
     r.set_defaults(func=cmd_reproduce)
+
+    a = sub.add_parser(
+        "archive",
+        help="a sweep's finished runs without their checkpoints (records small enough for "
+        "git); copied back into a sweep folder they count as finished",
+    )
+    a.add_argument("sweep", type=Path, help="a sweep folder (e.g. results/fig4/runs)")
+    a.add_argument("--out", type=Path, required=True, help="folder of the records")
+    a.set_defaults(func=cmd_archive)
 
     x = sub.add_parser(
         "crossplay", help="every run's team against every run's target in a sweep folder"

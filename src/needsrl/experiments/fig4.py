@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from needsrl.configs import InputError, cached_json, write_text_atomic
+from needsrl.configs import InputError, cached_json, write_atomic, write_text_atomic
 from needsrl.experiments.claims import (
     claims_json,
     claims_markdown,
@@ -38,8 +38,10 @@ from needsrl.experiments.claims import (
     sample_mean,
 )
 from needsrl.experiments.evaluate import evaluate_run
+from needsrl.experiments.records import has_network
 from needsrl.experiments.stats import RATE, t_interval
-from needsrl.experiments.sweep import SweepSpec, plan, run_sweep
+from needsrl.experiments.sweep import SweepSpec, plan, run_status, run_sweep
+from needsrl.training.logger import read_metrics
 
 VARIANTS = ("all", "own", "others", "none")
 """The team's needs models of Fig. 4 (``team_agent.needs_mode``)."""
@@ -93,15 +95,13 @@ def fig4_spec(
 
 
 def read_curves(run: Path, metrics: list[str]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """``(env-steps, values)`` of each metric from one pass over a run's metrics.jsonl."""
+    """``(env-steps, values)`` of each metric from a run's metrics log."""
     points: dict[str, tuple[list, list]] = {m: ([], []) for m in metrics}
-    with open(run / "metrics.jsonl") as fh:
-        for line in fh:
-            rec = json.loads(line)
-            for m in metrics:
-                if m in rec and np.isfinite(rec[m]):
-                    points[m][0].append(rec["global_step"])
-                    points[m][1].append(rec[m])
+    for rec in read_metrics(run):
+        for m in metrics:
+            if m in rec and np.isfinite(rec[m]):
+                points[m][0].append(rec["global_step"])
+                points[m][1].append(rec[m])
     for m, (steps, _) in points.items():
         if not steps:
             raise InputError(f"{run}/metrics.jsonl: no {m!r} logged")
@@ -110,13 +110,23 @@ def read_curves(run: Path, metrics: list[str]) -> dict[str, tuple[np.ndarray, np
     }
 
 
+def _needs_network(run: Path, what: str) -> None:
+    """Refuse to compute ``what`` again for a run record, which has no network to play."""
+    if not has_network(run):
+        raise InputError(
+            f"{run}: a run record (no checkpoint.pt), and its cached {what} was made for "
+            "other settings; computing it again needs the run folder itself"
+        )
+
+
 def evaluations(run: Path, episodes: int) -> dict[str, dict[str, Any]]:
     """The run's team against every opponent of 4c (mean actions), cached in the run."""
     cache = run / "fig4_eval.json"
-    steps = json.loads((run / "metrics.jsonl").read_text().splitlines()[-1])["global_step"]
+    steps = read_metrics(run)[-1]["global_step"]
     key = {"episodes": episodes, "env_steps": steps, "opponents": list(OPPONENTS)}
 
     def compute() -> dict[str, dict[str, Any]]:
+        _needs_network(run, cache.name)
         results = {}
         for target in OPPONENTS:
             r = evaluate_run(run, episodes, target=target)
@@ -197,6 +207,23 @@ def plot_success(success: dict[str, dict[str, list[float]]], path: Path) -> None
     fig.savefig(path, dpi=100)
 
 
+def paths_frame(run: Path, episode: int = 0) -> np.ndarray:
+    """:func:`last_frame`, cached in ``RUN/fig4b_frame.npz`` while the run's env-steps and
+    ``episode`` stay the same (so a run record keeps its panel of 4b)."""
+    cache = run / "fig4b_frame.npz"
+    key = json.dumps({"episode": episode, "env_steps": read_metrics(run)[-1]["global_step"]})
+    try:
+        with np.load(cache) as saved:
+            if str(saved["key"]) == key:
+                return saved["frame"]
+    except (OSError, ValueError, KeyError):  # missing, torn or foreign: drawn again
+        pass
+    _needs_network(run, cache.name)
+    frame = last_frame(run, episode)
+    write_atomic(cache, lambda f: np.savez_compressed(f, key=np.array(key), frame=frame))
+    return frame
+
+
 def last_frame(run: Path, episode: int = 0) -> np.ndarray:
     """Evaluation episode ``episode`` of the run's team against its own target, drawn at
     its last step (obstacles, every path, starts and ends)."""
@@ -233,16 +260,26 @@ def run_fig4(
     quick: bool = False,
     progress: bool = True,
     overrides: dict[str, Any] | None = None,
+    train: bool = True,
 ) -> dict[str, Any]:
     """Train (or resume) the sweep in ``OUT/runs``, then write the figures and the claims
     into ``OUT``; returns the numbers of ``fig4.json``. ``overrides``: config fields for
-    every run (e.g. ``{"target_agent.actor_mean": "linear"}``)."""
+    every run (e.g. ``{"target_agent.actor_mean": "linear"}``). ``train=False``: train
+    nothing, and draw from the runs of the sweep that have finished (runs or records), at
+    least one per variant: a report of a sweep part-way."""
     out = Path(out)
     spec = fig4_spec(env_steps, seeds, scenario, quick, overrides)
-    run_sweep(spec, out / "runs", workers=workers, backend=backend, progress=progress)
-    runs = {v: [] for v in VARIANTS}
+    if train:
+        run_sweep(spec, out / "runs", workers=workers, backend=backend, progress=progress)
+    runs: dict[str, list[Path]] = {v: [] for v in VARIANTS}
     for r in plan(spec):
-        runs[r.values[GRID_FIELD]].append(out / "runs" / r.name)
+        if train or run_status(out / "runs" / r.name, r.config)[1]:
+            runs[r.values[GRID_FIELD]].append(out / "runs" / r.name)
+    if missing := [v for v, rs in runs.items() if not rs]:
+        raise InputError(
+            f"{out / 'runs'}: no finished run of {', '.join(missing)}; allowed with "
+            "--no-train: a sweep with at least one finished run of every variant"
+        )
     read = {run: read_curves(run, list(CURVES.values())) for rs in runs.values() for run in rs}
     curves = {
         metric: {v: [read[run][metric] for run in rs] for v, rs in runs.items()}
@@ -254,11 +291,12 @@ def run_fig4(
     }
     claims = fig4_claims(curves[CURVES["against the learning target"]], success["self"])
     plot_curves(curves, out / "fig4a.png")
-    plot_paths({v: last_frame(rs[0]) for v, rs in runs.items()}, out / "fig4b.png")
+    plot_paths({v: paths_frame(rs[0]) for v, rs in runs.items()}, out / "fig4b.png")
     plot_success(success, out / "fig4c.png")
     all_curve = curves[CURVES["against the learning target"]]["all"]
     result = {
         "seeds": seeds,
+        "runs": {v: [run.name for run in rs] for v, rs in runs.items()},
         "env_steps": env_steps,
         "episodes": episodes,
         "scenario": scenario,

@@ -14,6 +14,7 @@ anything.
 from __future__ import annotations
 
 import fnmatch
+import gzip
 import hashlib
 import itertools
 import json
@@ -193,6 +194,21 @@ def check_spec_file(out: Path, spec: SweepSpec) -> None:
             )
 
 
+def run_status(folder: Path, config: TrainConfig) -> tuple[int, bool]:
+    """``(env-steps, finished)`` of a run folder, from its checkpoint, or from its record
+    when only that is left (:mod:`needsrl.experiments.records`); either is checked against
+    ``config`` first. A folder with neither is at 0 env-steps."""
+    from needsrl.experiments.records import check_record, read_record
+
+    if (folder / "checkpoint.pt").exists():
+        counters = read_resume(folder, config)["counters"]
+    elif read_record(folder) is not None:
+        counters = check_record(folder, config)["counters"]
+    else:
+        return 0, False
+    return int(counters["env_steps"]), is_finished(config, counters)
+
+
 def _has_more_seeds(path: Path, spec: SweepSpec) -> bool:
     """Whether the saved spec at ``path`` has every seed of ``spec`` and more: another
     sweep of the folder added seeds after this one checked it, and keeps its record."""
@@ -228,6 +244,11 @@ def _last_record(path: Path) -> dict[str, Any] | None:
             f.seek(0, os.SEEK_END)
             f.seek(max(f.tell() - 65536, 0))
             tail = f.read()
+    except FileNotFoundError:  # a record keeps its log gzipped, and whole
+        try:
+            tail = gzip.decompress(path.with_name(path.name + ".gz").read_bytes())
+        except OSError:
+            return None
     except OSError:
         return None
     for line in reversed(tail.splitlines()):
@@ -372,9 +393,8 @@ def run_sweep(
     for run in runs:  # every checkpoint is checked against its run's config before training
         folder = out / run.name
         saved = (folder / "checkpoint.pt").exists()
-        counters = read_resume(folder, run.config)["counters"] if saved else None
-        steps[run.name] = counters["env_steps"] if counters else 0
-        if counters is not None and is_finished(run.config, counters):
+        steps[run.name], finished = run_status(folder, run.config)
+        if finished:
             done.add(run.name)
         elif run.name not in chosen or in_use(folder):
             continue  # not asked for, or another sweep or trainer has it

@@ -36,9 +36,12 @@ def test_records_copied_back_are_finished_runs_that_draw_the_same_fig4(
     assert not list((again / "runs").rglob("checkpoint.pt"))  # nothing trained
     first = json.loads((quick_fig4 / "fig4.json").read_text())
     second = json.loads((again / "fig4.json").read_text())
-    assert second["evaluations"] == first["evaluations"]
-    assert second["claims"] == first["claims"]
-    assert second["flattening"] == first["flattening"]
+    assert second["evaluations"] == first["evaluations"]  # the cache, as it was
+    for mine, theirs in zip(second["claims"], first["claims"], strict=True):  # from the
+        assert mine["verdict"] == theirs["verdict"]  # log at 6 digits: equal to about 1e-6
+        for key in ("value", "low", "high"):
+            assert mine[key] == pytest.approx(theirs[key], rel=1e-4, abs=1e-4), mine["claim"]
+    assert second["flattening"] == pytest.approx(first["flattening"], rel=1e-4, abs=1e-4)
     # Archiving records again keeps them as they are (no network is needed for that).
     assert sorted(archive_sweep(again / "runs", tmp_path / "re")) == names
     for name in ("metrics.jsonl.gz", RECORD_FILE, "fig4_eval.json"):
@@ -72,8 +75,12 @@ def test_only_a_finished_run_is_archived_and_no_train_draws_what_has_finished(
         shutil.copytree(quick_fig4 / "runs" / name, part / "runs" / name)
     shutil.copy(quick_fig4 / "runs" / "sweep.yaml", part / "runs")
     args = ["reproduce", "fig4", "--out", str(part), "--no-train", *QUICK_FIG4]
+    for name in ("fig4_eval.json", "fig4b_frame.npz"):
+        (part / "runs" / "needs_mode=own-s0" / name).unlink()
     assert main(args) == 2  # None-Needs has no finished run
     assert "no finished run of none" in capsys.readouterr().err
+    for name in ("fig4_eval.json", "fig4b_frame.npz"):  # but the others are evaluated
+        assert (part / "runs" / "needs_mode=own-s0" / name).exists()
     shutil.copytree(
         quick_fig4 / "runs" / "needs_mode=none-s1", part / "runs" / "needs_mode=none-s1"
     )

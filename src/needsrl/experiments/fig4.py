@@ -275,23 +275,28 @@ def run_fig4(
     for r in plan(spec):
         if train or run_status(out / "runs" / r.name, r.config)[1]:
             runs[r.values[GRID_FIELD]].append(out / "runs" / r.name)
+    # Every finished run's evaluations and each variant's 4b panel are cached first, so
+    # that a report part-way leaves them in the runs (and their records) even where it
+    # cannot draw the figures yet.
+    evals = {v: [evaluations(run, episodes) for run in rs] for v, rs in runs.items()}
+    frames = {v: paths_frame(rs[0]) for v, rs in runs.items() if rs}
     if missing := [v for v, rs in runs.items() if not rs]:
         raise InputError(
-            f"{out / 'runs'}: no finished run of {', '.join(missing)}; allowed with "
-            "--no-train: a sweep with at least one finished run of every variant"
+            f"{out / 'runs'}: no finished run of {', '.join(missing)} (the finished runs' "
+            "evaluations are cached); allowed with --no-train: a sweep with at least one "
+            "finished run of every variant"
         )
     read = {run: read_curves(run, list(CURVES.values())) for rs in runs.values() for run in rs}
     curves = {
         metric: {v: [read[run][metric] for run in rs] for v, rs in runs.items()}
         for metric in CURVES.values()
     }
-    evals = {v: [evaluations(run, episodes) for run in rs] for v, rs in runs.items()}
     success = {
         o: {v: [e[o]["success_rate"] for e in evals[v]] for v in VARIANTS} for o in OPPONENTS
     }
     claims = fig4_claims(curves[CURVES["against the learning target"]], success["self"])
     plot_curves(curves, out / "fig4a.png")
-    plot_paths({v: paths_frame(rs[0]) for v, rs in runs.items()}, out / "fig4b.png")
+    plot_paths(frames, out / "fig4b.png")
     plot_success(success, out / "fig4c.png")
     all_curve = curves[CURVES["against the learning target"]]["all"]
     result = {

@@ -7,7 +7,9 @@ networks:
 
 - ``config.yaml`` as trained, and ``record.json``: the version, the config and the final
   counters (what makes ``needsrl sweep`` count the run finished);
-- ``metrics.jsonl.gz``: the whole metrics log, gzipped;
+- ``metrics.jsonl.gz``: the metrics log, gzipped, every value to 6 significant digits and
+  without the machine's timings (``perf/*``): a third of the exact log's gzipped size, and
+  nothing a figure reads changes beyond its 6th digit;
 - the experiments' per-run caches that exist (``CACHES``: Fig. 4's evaluations and its 4b
   frame).
 
@@ -92,7 +94,7 @@ def archive_run(run: str | Path, dest: str | Path) -> dict[str, Any]:
     record = {"version": __version__, "config": to_dict(cfg), "counters": counters}
     dest.mkdir(parents=True, exist_ok=True)
     write_text_atomic(dest / "config.yaml", (run / "config.yaml").read_text())
-    metrics = (run / "metrics.jsonl").read_bytes()
+    metrics = compact_log((run / "metrics.jsonl").read_text())
     # mtime=0: the same log gives the same bytes, so a record that did not change stays
     # unchanged in git
     write_atomic(dest / METRICS_GZ, lambda f: f.write(gzip.compress(metrics, mtime=0)))
@@ -101,6 +103,23 @@ def archive_run(run: str | Path, dest: str | Path) -> dict[str, Any]:
             write_atomic(dest / name, lambda f, name=name: f.write((run / name).read_bytes()))
     write_text_atomic(dest / RECORD_FILE, json.dumps(record, indent=1) + "\n")  # last: the
     return record  # record counts only once the rest is there
+
+
+def compact_log(text: str, digits: int = 6) -> bytes:
+    """A metrics log as a record keeps it: ``perf/*`` dropped, floats to ``digits``
+    significant digits (a metric's later digits are noise of its own estimate)."""
+
+    def short(value: Any) -> Any:
+        return float(f"{value:.{digits}g}") if isinstance(value, float) else value
+
+    lines = []
+    for line in text.splitlines():
+        if line.strip():
+            rec = json.loads(line)
+            lines.append(
+                json.dumps({k: short(v) for k, v in rec.items() if not k.startswith("perf/")})
+            )
+    return ("\n".join(lines) + "\n").encode()
 
 
 def _copy_record(src: Path, dest: Path) -> None:

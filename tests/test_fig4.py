@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -105,7 +106,8 @@ def test_equal_variants_are_inconclusive_and_a_curve_that_never_arrives_is_censo
 def test_reproduce_fig4_quick_writes_figures_and_claims_and_resumes(
     quick_fig4, tmp_path, monkeypatch
 ):
-    out = quick_fig4  # drawn by `reproduce fig4 --quick --seeds 2` (conftest.py)
+    out = tmp_path / "fig4"  # drawn by `reproduce fig4 --quick --seeds 2` (conftest.py)
+    shutil.copytree(quick_fig4, out)
     args = ["reproduce", "fig4", "--out", str(out), "--quick", "--seeds", "2"]
     for name in ("fig4a.png", "fig4b.png", "fig4c.png", "claims.md", "claims.json", "fig4.json"):
         assert (out / name).stat().st_size > 0, name

@@ -1,5 +1,5 @@
 """``needsrl sweep``, ``needsrl reproduce fig3|fig4|baselines``, ``needsrl crossplay`` and
-``needsrl archive``: many runs."""
+``needsrl archive|restore``: many runs."""
 
 from __future__ import annotations
 
@@ -133,10 +133,25 @@ def cmd_crossplay(args: argparse.Namespace) -> int:
 def cmd_archive(args: argparse.Namespace) -> int:
     from needsrl.experiments.records import archive_sweep
 
-    names = archive_sweep(args.sweep, args.out)
-    print(f"{args.out}: records of {len(names)} finished runs of {args.sweep}")
-    for name in names:
-        print(f"  {name}")
+    done = archive_sweep(args.sweep, args.out)
+    print(f"{args.out}: records of {len(done['archived'])} finished runs of {args.sweep}")
+    for name in done["archived"]:
+        print(f"  {name}" + ("  (no Fig. 4 caches yet)" if name in done["uncached"] else ""))
+    if done["uncached"]:
+        print(
+            "Runs without Fig. 4's caches cannot be drawn once their checkpoints are gone: "
+            "run `needsrl reproduce fig4 --no-train` on the sweep first, then archive again."
+        )
+    return 0
+
+
+def cmd_restore(args: argparse.Namespace) -> int:
+    from needsrl.experiments.records import restore_records
+
+    done = restore_records(args.records, args.into)
+    print(f"{args.into}: {len(done['restored'])} runs restored from {args.records}")
+    if done["kept"]:
+        print(f"  kept as they were (a run folder is there): {', '.join(done['kept'])}")
     return 0
 
 
@@ -222,6 +237,13 @@ def add_experiment_commands(sub: Any) -> None:
     a.add_argument("sweep", type=Path, help="a sweep folder (e.g. results/fig4/runs)")
     a.add_argument("--out", type=Path, required=True, help="folder of the records")
     a.set_defaults(func=cmd_archive)
+
+    b = sub.add_parser(
+        "restore", help="copy a sweep's records into a sweep folder, where they count as finished"
+    )
+    b.add_argument("records", type=Path, help="a folder `needsrl archive` wrote")
+    b.add_argument("--into", type=Path, required=True, help="the sweep folder (made if missing)")
+    b.set_defaults(func=cmd_restore)
 
     x = sub.add_parser(
         "crossplay", help="every run's team against every run's target in a sweep folder"

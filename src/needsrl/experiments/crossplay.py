@@ -24,6 +24,7 @@ from tqdm import tqdm
 
 from needsrl.configs import InputError, write_text_atomic
 from needsrl.experiments.evaluate import evaluate_run, load_run
+from needsrl.experiments.records import is_record
 from needsrl.experiments.stats import BOUNDS, mean_interval
 
 CACHE = "crossplay.json"
@@ -42,6 +43,11 @@ def sweep_runs(folder: str | Path) -> list[Path]:
         for p in folder.iterdir()
         if (p / "checkpoint.pt").is_file() and (p / "config.yaml").is_file()
     )
+    if records := sorted(p.name for p in folder.iterdir() if is_record(p)):
+        raise InputError(
+            f"{folder}: {', '.join(records)} are run records (needsrl archive), which keep no "
+            "networks; this needs every run's folder (or a sweep folder without records)"
+        )
     if not runs:
         raise InputError(f"crossplay: {folder} holds no run folders (config.yaml + checkpoint.pt)")
     return runs

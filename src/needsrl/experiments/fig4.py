@@ -24,6 +24,7 @@ in ``RUN/fig4_eval.json`` while its checkpoint and the episode count stay the sa
 from __future__ import annotations
 
 import json
+import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -38,9 +39,9 @@ from needsrl.experiments.claims import (
     sample_mean,
 )
 from needsrl.experiments.evaluate import evaluate_run
-from needsrl.experiments.records import has_network
+from needsrl.experiments.records import counters, has_network
 from needsrl.experiments.stats import RATE, t_interval
-from needsrl.experiments.sweep import SweepSpec, plan, run_status, run_sweep
+from needsrl.experiments.sweep import SweepSpec, check_spec_file, plan, run_status, run_sweep
 from needsrl.training.logger import read_metrics
 
 VARIANTS = ("all", "own", "others", "none")
@@ -104,29 +105,41 @@ def read_curves(run: Path, metrics: list[str]) -> dict[str, tuple[np.ndarray, np
                 points[m][1].append(rec[m])
     for m, (steps, _) in points.items():
         if not steps:
-            raise InputError(f"{run}/metrics.jsonl: no {m!r} logged")
+            raise InputError(f"{run}: no {m!r} in its metrics log")
     return {
         m: (np.asarray(s, np.float64), np.asarray(v, np.float64)) for m, (s, v) in points.items()
     }
 
 
-def _needs_network(run: Path, what: str) -> None:
-    """Refuse to compute ``what`` again for a run record, which has no network to play."""
-    if not has_network(run):
-        raise InputError(
-            f"{run}: a run record (no checkpoint.pt), and its cached {what} was made for "
-            "other settings; computing it again needs the run folder itself"
-        )
+def _fingerprint(run: Path) -> dict[str, Any]:
+    """What tells this run's training from another's of the same config: its final
+    env-steps and wall time (a cache made for another run's networks is not reused)."""
+    c = counters(run)
+    return {"env_steps": int(c["env_steps"]), "elapsed": float(c["elapsed"])}
+
+
+def _needs_network(run: Path, cache: Path, key: Any) -> None:
+    """Refuse to compute ``cache`` again for a run record, which has no network to play."""
+    if has_network(run):
+        return
+    try:
+        saved = json.loads(cache.read_text())["key"] if cache.suffix == ".json" else None
+    except (OSError, ValueError, KeyError, TypeError):
+        saved = None
+    made = f"was made for {saved}, asked: {key}" if saved else "is missing or unreadable"
+    raise InputError(
+        f"{run}: a run record (no checkpoint.pt), and its {cache.name} {made}; computing it "
+        "again needs the run folder itself"
+    )
 
 
 def evaluations(run: Path, episodes: int) -> dict[str, dict[str, Any]]:
     """The run's team against every opponent of 4c (mean actions), cached in the run."""
     cache = run / "fig4_eval.json"
-    steps = read_metrics(run)[-1]["global_step"]
-    key = {"episodes": episodes, "env_steps": steps, "opponents": list(OPPONENTS)}
+    key = {"episodes": episodes, "opponents": list(OPPONENTS), **_fingerprint(run)}
 
     def compute() -> dict[str, dict[str, Any]]:
-        _needs_network(run, cache.name)
+        _needs_network(run, cache, key)
         results = {}
         for target in OPPONENTS:
             r = evaluate_run(run, episodes, target=target)
@@ -211,14 +224,14 @@ def paths_frame(run: Path, episode: int = 0) -> np.ndarray:
     """:func:`last_frame`, cached in ``RUN/fig4b_frame.npz`` while the run's env-steps and
     ``episode`` stay the same (so a run record keeps its panel of 4b)."""
     cache = run / "fig4b_frame.npz"
-    key = json.dumps({"episode": episode, "env_steps": read_metrics(run)[-1]["global_step"]})
+    key = json.dumps({"episode": episode, **_fingerprint(run)})
     try:
         with np.load(cache) as saved:
             if str(saved["key"]) == key:
                 return saved["frame"]
-    except (OSError, ValueError, KeyError):  # missing, torn or foreign: drawn again
-        pass
-    _needs_network(run, cache.name)
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):  # missing, torn
+        pass  # or foreign: drawn again
+    _needs_network(run, cache, key)
     frame = last_frame(run, episode)
     write_atomic(cache, lambda f: np.savez_compressed(f, key=np.array(key), frame=frame))
     return frame
@@ -271,15 +284,26 @@ def run_fig4(
     spec = fig4_spec(env_steps, seeds, scenario, quick, overrides)
     if train:
         run_sweep(spec, out / "runs", workers=workers, backend=backend, progress=progress)
+    else:
+        check_spec_file(out / "runs", spec)
     runs: dict[str, list[Path]] = {v: [] for v in VARIANTS}
+    unfinished = []
     for r in plan(spec):
-        if train or run_status(out / "runs" / r.name, r.config)[1]:
+        if run_status(out / "runs" / r.name, r.config)[1]:
             runs[r.values[GRID_FIELD]].append(out / "runs" / r.name)
+        else:
+            unfinished.append(r.name)
+    if train and unfinished:  # another process trains them: the figures wait for it
+        raise InputError(
+            f"{out / 'runs'}: {', '.join(unfinished)} not finished (another sweep or trainer "
+            "has them); run this again when they are, or draw the rest with --no-train"
+        )
     # Every finished run's evaluations and each variant's 4b panel are cached first, so
     # that a report part-way leaves them in the runs (and their records) even where it
     # cannot draw the figures yet.
     evals = {v: [evaluations(run, episodes) for run in rs] for v, rs in runs.items()}
-    frames = {v: paths_frame(rs[0]) for v, rs in runs.items() if rs}
+    # every finished run's frame: whichever run is a variant's first when the sweep is whole
+    frames = {v: [paths_frame(run) for run in rs][0] for v, rs in runs.items() if rs}
     if missing := [v for v, rs in runs.items() if not rs]:
         raise InputError(
             f"{out / 'runs'}: no finished run of {', '.join(missing)} (the finished runs' "

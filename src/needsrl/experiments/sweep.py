@@ -22,6 +22,7 @@ import os
 import re
 import signal
 import threading
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -197,16 +198,32 @@ def check_spec_file(out: Path, spec: SweepSpec) -> None:
 def run_status(folder: Path, config: TrainConfig) -> tuple[int, bool]:
     """``(env-steps, finished)`` of a run folder, from its checkpoint, or from its record
     when only that is left (:mod:`needsrl.experiments.records`); either is checked against
-    ``config`` first. A folder with neither is at 0 env-steps."""
-    from needsrl.experiments.records import check_record, read_record
+    ``config`` first. A folder with neither is at 0 env-steps. A record short of
+    ``config``'s budget is refused: it has no networks to train on."""
+    from needsrl.experiments.records import check_record, is_record
 
     if (folder / "checkpoint.pt").exists():
         counters = read_resume(folder, config)["counters"]
-    elif read_record(folder) is not None:
-        counters = check_record(folder, config)["counters"]
+    elif is_record(folder):
+        counters = check_record(folder, config, "the sweep's config")["counters"]
+        if not is_finished(config, counters):
+            raise InputError(
+                f"{folder}: a run record at {counters['env_steps']} of "
+                f"{config.total_env_steps} env-steps cannot train on (it keeps no networks); "
+                "restore its run folder, keep the budget it finished, or delete the record "
+                "to train the run again"
+            )
     else:
         return 0, False
     return int(counters["env_steps"]), is_finished(config, counters)
+
+
+def save_spec(spec: SweepSpec, out: Path) -> None:
+    """Save ``spec`` as the sweep folder's spec, unless the saved one has every seed of it
+    and more (another sweep of the folder added seeds after this one checked it)."""
+    out.mkdir(parents=True, exist_ok=True)
+    if not _has_more_seeds(out / SPEC_FILE, spec):
+        save_yaml(spec, out / SPEC_FILE)
 
 
 def _has_more_seeds(path: Path, spec: SweepSpec) -> bool:
@@ -247,7 +264,7 @@ def _last_record(path: Path) -> dict[str, Any] | None:
     except FileNotFoundError:  # a record keeps its log gzipped, and whole
         try:
             tail = gzip.decompress(path.with_name(path.name + ".gz").read_bytes())
-        except OSError:
+        except (OSError, EOFError, zlib.error):  # missing or torn: the summary lacks it
             return None
     except OSError:
         return None
@@ -400,9 +417,8 @@ def run_sweep(
             continue  # not asked for, or another sweep or trainer has it
         else:
             jobs.append(Job(run.name, folder, run.config, resume=saved))
-    out.mkdir(parents=True, exist_ok=True)  # only once nothing refuses the sweep
-    if not _has_more_seeds(out / SPEC_FILE, spec):  # a sweep that added seeds meanwhile
-        save_yaml(spec, out / SPEC_FILE)  # (a resumable field of the base may have changed)
+    save_spec(spec, out)  # only once nothing refuses the sweep (a resumable field of the
+    # base may have changed)
     workers = min(workers, max(len(jobs), 1))
     mine = {job.name for job in jobs} | done
     bar = SweepProgress(out, [r for r in runs if r.name in mine], steps, done, workers)

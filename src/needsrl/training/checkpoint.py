@@ -46,6 +46,11 @@ def load_checkpoint(path: str | Path, kind: str = "networks") -> dict[str, Any]:
     if path.is_dir():
         path = path / "checkpoint.pt"
     if not path.is_file():
+        if (path.parent / "record.json").exists():
+            raise InputError(
+                f"{path.parent}: a run record (needsrl archive), which keeps no networks; "
+                "this needs the run folder itself"
+            )
         raise InputError(f"{path}: no checkpoint there (expected a run folder or a .pt file)")
     try:
         data = torch.load(path, map_location="cpu", weights_only=True)

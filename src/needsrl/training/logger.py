@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import gzip
 import json
+import zlib
 from pathlib import Path
+
+from needsrl.configs import InputError
 
 
 class RunLogger:
@@ -48,8 +51,20 @@ def read_metrics(run_dir: str | Path) -> list[dict]:
     """The records of ``run_dir/metrics.jsonl``, or of ``metrics.jsonl.gz`` where only that
     is left (a run record, :mod:`needsrl.experiments.records`)."""
     path = Path(run_dir) / "metrics.jsonl"
-    if not path.exists() and path.with_name(path.name + ".gz").exists():
-        text = gzip.decompress(path.with_name(path.name + ".gz").read_bytes()).decode()
-    else:
+    if path.exists():
         text = path.read_text()
+    elif path.with_name(path.name + ".gz").exists():
+        text = read_gz_log(path.with_name(path.name + ".gz"))
+    else:
+        raise InputError(f"{run_dir}: no metrics.jsonl (nor a record's .gz); allowed: a run folder")
     return [json.loads(line) for line in text.splitlines() if line.strip()]
+
+
+def read_gz_log(path: Path) -> str:
+    """The text of a gzipped metrics log (a run record's); a torn file is refused by name."""
+    try:
+        return gzip.decompress(path.read_bytes()).decode()
+    except (OSError, EOFError, zlib.error, UnicodeDecodeError) as err:
+        raise InputError(
+            f"{path}: not a readable gzipped log ({err}); copy the record again"
+        ) from err

@@ -26,7 +26,7 @@ from tqdm import tqdm
 
 import needsrl
 from needsrl.agents.runtime import Decision, NeedsAgents, to_torch
-from needsrl.configs import save_yaml, to_dict
+from needsrl.configs import InputError, save_yaml, to_dict
 from needsrl.env.vector import VectorTrackingEnv
 from needsrl.training.checkpoint import load_network, read_frozen, read_resume, save_checkpoint
 from needsrl.training.config import TrainConfig
@@ -61,6 +61,8 @@ class Trainer:
             undo.callback(self.lock.release)
             # Everything that can refuse the run is read before the worlds are built.
             saved = read_resume(self.out, cfg) if resume else None
+            if (self.out / "record.json").exists():  # a new run would mix its log with it
+                raise InputError(f"--out: {self.out} holds a run record; allowed: another folder")
             frozen = read_frozen(cfg) if cfg.target == "frozen" else None
             # More threads than cores only slow down; a larger machine's config still runs.
             self.threads = min(cfg.torch_threads, os.cpu_count() or 1)

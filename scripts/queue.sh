@@ -12,6 +12,9 @@ STOP=results/queue.stop
 rm -f "$STOP"
 step() { [ ! -e "$STOP" ] || exit 0; "$@"; }
 fig4=results/fig4/runs
+# Run folders do not outlive a session on this machine: the runs finished in earlier
+# sessions come back from their records (committed in records/fig4), as finished runs.
+[ ! -e records/fig4/sweep.yaml ] || $BIN/needsrl restore records/fig4 --into $fig4
 # Fig. 4's spec, as `reproduce fig4` writes it, so that the lanes can take its runs in an
 # order of their own before the pipeline itself runs.
 $BIN/python -c "
@@ -20,10 +23,12 @@ from pathlib import Path; Path('$fig4').mkdir(parents=True, exist_ok=True)
 p = Path('$fig4/sweep.yaml'); p.exists() or save_yaml(fig4_spec(2_000_000, 5), p)"
 fig4_only() { step $BIN/needsrl sweep $fig4/sweep.yaml --out $fig4 --workers 1 --quiet --only "$@"; }
 # Two lanes side by side (one core each) run the same list; each run's folder is locked
-# while it trains, so two sweeps of one folder share its runs. Run folders do not outlive a
-# session on this machine, so the order is what a session can finish: All-Needs' five
-# seeds first (Fig. 3 is drawn from their checkpoints), then the other variants seed by
-# seed, so that every variant gains seeds at the same pace.
+# while it trains, so two sweeps of one folder share its runs. The order is what a session
+# can finish: All-Needs' five seeds first (Fig. 3 is drawn from their checkpoints), then
+# the other variants seed by seed, so that every variant gains seeds at the same pace.
+# Before a session ends (after stopping the queue): `needsrl reproduce fig4 --out
+# results/fig4 --no-train` caches the finished runs' evaluations, then `needsrl archive
+# results/fig4/runs --out records/fig4` records them for the next session.
 lane() {
   fig4_only 'needs_mode=all-*'
   for s in 0 1 2 3 4; do fig4_only "needs_mode=*-s$s"; done

@@ -17,8 +17,11 @@ hyperparameters over the same seeds; then, from those runs:
   interval and verdict (:mod:`needsrl.experiments.claims`), and ``fig4.json`` with every
   number behind the figures.
 
-Everything resumes: the sweep skips finished runs, and each run's evaluations are cached
-in ``RUN/fig4_eval.json`` while its checkpoint and the episode count stay the same.
+Everything resumes: the sweep skips finished runs, and each run's evaluations and 4b panel
+are cached in ``RUN/fig4_eval.json`` and ``RUN/fig4b_frame.npz`` while the run (its final
+counters) and the episode count stay the same. Those caches are what a run record keeps
+(:mod:`needsrl.experiments.records`), so a sweep finished over several machines draws the
+same figures; ``train=False`` (``--no-train``) draws a sweep part-way, from its finished runs.
 """
 
 from __future__ import annotations

@@ -14,7 +14,10 @@ step() { [ ! -e "$STOP" ] || exit 0; "$@"; }
 fig4=results/fig4/runs
 # Run folders do not outlive a session on this machine: the runs finished in earlier
 # sessions come back from their records (committed in records/fig4), as finished runs.
-[ ! -e records/fig4/sweep.yaml ] || $BIN/needsrl restore records/fig4 --into $fig4
+for name in fig4 occluded_lambda; do
+  into=results/$name; [ "$name" != fig4 ] || into=$fig4
+  [ ! -e records/$name/sweep.yaml ] || $BIN/needsrl restore records/$name --into $into
+done
 # Fig. 4's spec, as `reproduce fig4` writes it, so that the lanes can take its runs in an
 # order of their own before the pipeline itself runs.
 $BIN/python -c "
@@ -29,7 +32,11 @@ fig4_only() { step $BIN/needsrl sweep $fig4/sweep.yaml --out $fig4 --workers 1 -
 # Before a session ends (after stopping the queue): `needsrl reproduce fig4 --out
 # results/fig4 --no-train` caches the finished runs' evaluations, then `needsrl archive
 # results/fig4/runs --out records/fig4` records them for the next session.
+# Issue 9 first: the occluded scenario at GAE lambda 0.5 (three runs; scored with `needsrl
+# bench contest` while their checkpoints exist, then archived like Fig. 4's).
 lane() {
+  step $BIN/needsrl sweep specs/occluded_lambda.yaml --out results/occluded_lambda \
+    --workers 1 --quiet
   fig4_only 'needs_mode=all-*'
   for s in 0 1 2 3 4; do fig4_only "needs_mode=*-s$s"; done
 }

@@ -163,3 +163,17 @@ def test_only_finished_runs_are_archived_and_no_train_draws_what_has_finished(
     )
     with pytest.raises(InputError, match="allowed: a finished run"):
         archive_run(run, tmp_path / "rec" / ALL_S0)
+
+
+def test_fig3_refuses_a_sweep_whose_all_needs_runs_have_not_finished(quick_fig4, tmp_path):
+    from needsrl.experiments.fig3 import all_needs_runs
+
+    sweep = tmp_path / "sweep"
+    shutil.copytree(quick_fig4 / "runs" / ALL_S0, sweep / ALL_S0)
+    assert all_needs_runs(sweep) == [sweep / ALL_S0]
+    cfg = sweep / ALL_S0 / "config.yaml"  # its budget raised: it has training left
+    cfg.write_text(
+        cfg.read_text().replace(f"total_env_steps: {fig4.QUICK_ENV_STEPS}", "total_env_steps: 9999")
+    )
+    with pytest.raises(InputError, match=f"{ALL_S0} not finished"):
+        all_needs_runs(sweep)

@@ -125,14 +125,21 @@ QUICK_GRID = Fig3Grid(firsts=(0.2, 0.7))
 
 
 def all_needs_runs(folder: str | Path) -> list[Path]:
-    """A sweep folder's run folders whose team is All-Needs, sorted by name."""
+    """A sweep folder's run folders whose team is All-Needs, sorted by name; a run not yet
+    finished is refused by name (the panels would mix budgets)."""
     from needsrl.experiments.crossplay import sweep_runs
+    from needsrl.experiments.sweep import run_status
 
-    runs = [
-        r
-        for r in sweep_runs(folder)
-        if load_yaml(TrainConfig, r / "config.yaml").team_agent.needs_mode in MODES
-    ]
+    runs, unfinished = [], []
+    for r in sweep_runs(folder):
+        cfg = load_yaml(TrainConfig, r / "config.yaml")
+        if cfg.team_agent.needs_mode in MODES:
+            (runs if run_status(r, cfg)[1] else unfinished).append(r)
+    if unfinished:
+        raise InputError(
+            f"--sweep: {', '.join(r.name for r in unfinished)} not finished; allowed: a sweep "
+            "whose All-Needs runs have finished (or choose runs with --runs)"
+        )
     if not runs:
         raise InputError(f"runs: {folder} holds no All-Needs runs (team_agent.needs_mode all)")
     return runs

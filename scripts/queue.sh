@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The long runs behind issue 10; each step resumes where it stopped.
+# The long runs behind issues 9 and 10; each step resumes where it stopped.
 # Start it detached so that Ctrl-C reaches its process group:
 #   setsid nohup scripts/queue.sh > queue.log 2>&1 &
 # Stop it: touch results/queue.stop; kill -INT -- -PGID. A lane runs in the background,

@@ -32,6 +32,7 @@ from needsrl.configs import (
     save_yaml,
     to_dict,
 )
+from needsrl.experiments.records import check_record, has_network, is_record
 from needsrl.experiments.sweep_backends import BACKENDS, Job, is_finished, run_jobs
 from needsrl.experiments.sweep_progress import SweepProgress, summary_rows, write_summary
 from needsrl.training.checkpoint import config_differences, read_resume
@@ -195,9 +196,7 @@ def run_status(folder: Path, config: TrainConfig) -> tuple[int, bool]:
     when only that is left (:mod:`needsrl.experiments.records`); either is checked against
     ``config`` first. A folder with neither is at 0 env-steps. A record short of
     ``config``'s budget is refused: it has no networks to train on."""
-    from needsrl.experiments.records import check_record, is_record
-
-    if (folder / "checkpoint.pt").exists():
+    if has_network(folder):
         counters = read_resume(folder, config)["counters"]
     elif is_record(folder):
         counters = check_record(folder, config, "the sweep's config")["counters"]
@@ -279,7 +278,7 @@ def run_sweep(
     steps, done, jobs = {}, set(), []
     for run in runs:  # every checkpoint is checked against its run's config before training
         folder = out / run.name
-        saved = (folder / "checkpoint.pt").exists()
+        saved = has_network(folder)
         steps[run.name], finished = run_status(folder, run.config)
         if finished:
             done.add(run.name)

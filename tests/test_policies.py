@@ -18,13 +18,14 @@ from needsrl.policies import (
     Evasive,
     Flee,
     GreedyPursuit,
+    Hide,
     Intercept,
     RandomWalk,
     ToDestination,
     make_policy,
     reset_policy,
 )
-from needsrl.policies.scripted import full_speed
+from needsrl.policies.planning import full_speed
 
 EPISODES = 30
 
@@ -265,6 +266,7 @@ def test_make_policy_names_and_errors():
         "greedy_pursuit",
         "intercept",
         "flee",
+        "hide",
     }
     classes = {
         "random_walk": RandomWalk,
@@ -273,6 +275,7 @@ def test_make_policy_names_and_errors():
         "greedy_pursuit": GreedyPursuit,
         "intercept": Intercept,
         "flee": Flee,
+        "hide": Hide,
     }
     for name, cls in classes.items():
         assert isinstance(make_policy(name), cls)
@@ -306,6 +309,7 @@ def test_make_policy_names_and_errors():
         ("greedy_pursuit", TARGET),
         ("intercept", TARGET),
         ("flee", UAV),
+        ("hide", UGV),
     ],
 )
 def test_policy_rejects_robot_it_cannot_drive(name, agent):
@@ -325,6 +329,7 @@ DRIVES = {
     "greedy_pursuit": TEAM,
     "intercept": TEAM,
     "flee": (TARGET,),
+    "hide": (TARGET,),
 }
 
 

@@ -33,8 +33,9 @@ LAYOUT_FAMILIES: dict[str, dict[str, Any]] = {
 arena; a 60 m arena at the same obstacle density; nearly every block tall and larger."""
 
 TRAINING = "training layouts"
-TARGETS = ("evasive", "random_walk", "to_destination")
-"""The scripted targets a team is scored against (``flee`` is a bound, not an opponent)."""
+TARGETS = ("evasive", "random_walk", "to_destination", "hide")
+"""The scripted targets a team is scored against (``flee`` is a bound, not an opponent;
+``hide``, added on 2026-12-21, is held out: no run before it was chosen with it in view)."""
 
 
 _SCRIPTED: dict[str, dict[str, Any]] = {}
@@ -56,7 +57,7 @@ def contest_results(run: Path, episodes: int) -> list[dict[str, Any]]:
     are the same, so scoring many runs can stop and go on.
     """
     cfg, ckpt = load_run(run)
-    key = {"episodes": episodes, "env_steps": ckpt["counters"]["env_steps"], "version": 1}
+    key = {"episodes": episodes, "env_steps": ckpt["counters"]["env_steps"], "version": 2}
     cache = Path(run) / "contest.json"
 
     def compute() -> list[dict[str, Any]]:

@@ -15,7 +15,7 @@ from needsrl.experiments.episodes import JointActor, ScriptedTeam, play_episodes
 from needsrl.experiments.evaluate import EVAL_SEED, evaluate_run, load_run
 from needsrl.world.config import TARGET
 
-TARGETS = ("evasive", "to_destination", "random_walk")
+TARGETS = ("evasive", "to_destination", "random_walk", "hide")
 """The scripted targets each run's team meets (none trained against them)."""
 TEAM = "greedy_pursuit"
 """The scripted team each run's learned target meets."""

@@ -1,5 +1,5 @@
 """Scripted policies for any robot (random_walk, to_destination, evasive, greedy_pursuit,
-intercept, flee).
+intercept, flee, hide).
 
 An env driving the target (``target_policy``) holds one policy per world: a name or a class
 (e.g. ``Evasive``) builds a fresh instance for each; a callable instance (e.g.
@@ -17,6 +17,7 @@ from needsrl.policies.scripted import (
     Evasive,
     Flee,
     GreedyPursuit,
+    Hide,
     Intercept,
     Policy,
     RandomWalk,
@@ -32,6 +33,7 @@ __all__ = [
     "Evasive",
     "Flee",
     "GreedyPursuit",
+    "Hide",
     "Intercept",
     "Policy",
     "RandomWalk",

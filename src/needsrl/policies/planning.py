@@ -16,9 +16,10 @@ from needsrl.world.state import WorldState
 _MOVES = ((1, 0), (0, 1), (1, 1), (1, -1))
 
 
-def _shortest_paths(cost: np.ndarray, source: int, h: float) -> np.ndarray:
-    """Path lengths ``[n * n]`` from flat cell ``source`` over the 8-neighbour grid of
-    ``cost [n, n]`` (``inf``: blocked) with cells ``h`` m apart; ``inf`` where unreachable."""
+def _shortest_paths(cost: np.ndarray, sources: np.ndarray, h: float) -> np.ndarray:
+    """Path lengths ``[n * n]`` from the nearest of the flat cells ``sources`` over the
+    8-neighbour grid of ``cost [n, n]`` (``inf``: blocked) with cells ``h`` m apart; ``inf``
+    where unreachable."""
     n = len(cost)
     index = np.arange(n * n).reshape(n, n)
     rows, cols, weights = [], [], []
@@ -33,7 +34,9 @@ def _shortest_paths(cost: np.ndarray, source: int, h: float) -> np.ndarray:
     graph = csr_matrix(
         (np.concatenate(weights), (np.concatenate(rows), np.concatenate(cols))), shape=(n * n,) * 2
     )
-    return dijkstra(graph, directed=False, indices=source)
+    if len(sources) == 1:  # one goal: the single-source search (the scripts' usual case)
+        return dijkstra(graph, directed=False, indices=int(sources[0]))
+    return dijkstra(graph, directed=False, indices=sources, min_only=True)
 
 
 class CostField:
@@ -44,7 +47,8 @@ class CostField:
     tight passages stay usable); cells inside obstacles are blocked. A move between
     8-neighbour cells costs its length times the mean cost of its two cells; the field is
     the shortest path of that graph to the goal's cell (Dijkstra, so the work grows with
-    the number of cells rather than with cells times path length).
+    the number of cells rather than with cells times path length). ``goal`` is one point
+    ``(2,)`` or several ``[K, 2]``; with several, the cost is to the nearest of them.
     """
 
     def __init__(
@@ -57,18 +61,25 @@ class CostField:
         influence: float = 1.0,
     ) -> None:
         self.layout, self.goal = layout, np.array(goal, dtype=np.float64)
-        half = layout.half
-        self.n = n = max(2, int(np.ceil(2 * half / cell)))
-        self.h = h = 2 * half / n
-        centres = -half + (np.arange(n) + 0.5) * h
+        n, h, centres = self.grid(layout, cell)
+        self.n, self.h = n, h
         clear = layout.grid_clearance(centres, aerial=aerial)
         slack = np.clip(1.0 - (clear - inflate) / influence, 0.0, 1.0)
         cost = np.where(clear >= inflate, 1.0 + 2.0 * slack, np.where(clear > 0, 10.0, np.inf))
-        gi, gj = self._cell(self.goal)
-        d = _shortest_paths(cost, int(gi) * n + int(gj), h).reshape(n, n)
+        gi, gj = self._cell(self.goal.reshape(-1, 2))
+        d = _shortest_paths(cost, np.unique(gi * n + gj), h).reshape(n, n)
         finite = np.isfinite(d)
         # Blocked or unreachable cells: worse than any reachable one, so paths avoid them.
         self.costs = np.where(finite, d, (d[finite].max() if finite.any() else 0.0) + 100.0)
+
+    @staticmethod
+    def grid(layout: Layout, cell: float = 0.5) -> tuple[int, float, np.ndarray]:
+        """The field's grid over ``layout``: ``(n, h, centres)``, ``n x n`` cells ``h`` m
+        wide (about ``cell``), cell ``(i, j)`` centred at ``(centres[i], centres[j])``."""
+        half = layout.half
+        n = max(2, int(np.ceil(2 * half / cell)))
+        h = 2 * half / n
+        return n, h, -half + (np.arange(n) + 0.5) * h
 
     def _cell(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         ij = np.floor((np.asarray(points) + self.layout.half) / self.h).astype(int)
@@ -135,3 +146,14 @@ def best_heading(
     """
     look = Lookahead(state, agent, lookahead)
     return look.best(score(look.points)) if look.clear.any() else np.zeros(2)
+
+
+def full_speed(direction: np.ndarray) -> np.ndarray:
+    """The action of full speed along ``direction``: scaled so its larger component is 1.
+
+    The per-axis limits make the action box a square, so only this reaches its edge in
+    every direction (a unit heading times ``max_speed`` stops short off the axes).
+    """
+    d = np.asarray(direction, dtype=np.float64)
+    m = float(np.abs(d).max())
+    return d / m if m > 1e-9 else np.zeros(2)

@@ -20,7 +20,8 @@ from typing import Protocol
 import numpy as np
 
 from needsrl.configs import InputError
-from needsrl.policies.planning import CostField, Lookahead, best_heading
+from needsrl.policies.cover import Hide
+from needsrl.policies.planning import CostField, Lookahead, best_heading, full_speed
 from needsrl.world.config import TARGET, TEAM, UAV
 from needsrl.world.geometry import segment_hits_box
 from needsrl.world.state import WorldState
@@ -61,17 +62,6 @@ def avoidance(state: WorldState, agent: str, influence: float = 1.5) -> np.ndarr
         for a, g in zip(away[near], gap[near], strict=True):
             push += _unit(a) * (1.0 - max(g, 0.0) / influence)
     return push
-
-
-def full_speed(direction: np.ndarray) -> np.ndarray:
-    """The action of full speed along ``direction``: scaled so its larger component is 1.
-
-    The per-axis limits make the action box a square, so only this reaches its edge in
-    every direction (a unit heading times ``max_speed`` stops short off the axes).
-    """
-    d = np.asarray(direction, dtype=np.float64)
-    m = float(np.abs(d).max())
-    return d / m if m > 1e-9 else np.zeros(2)
 
 
 def _blocked(state: WorldState, agent: str, goal: np.ndarray) -> bool:
@@ -304,6 +294,7 @@ POLICIES: dict[str, Callable[[], Policy]] = {
     "to_destination": ToDestination,
     "evasive": Evasive,
     "flee": Flee,
+    "hide": Hide,
     "greedy_pursuit": GreedyPursuit,
     "intercept": Intercept,
 }

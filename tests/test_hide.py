@@ -33,7 +33,7 @@ def test_unseen_cells_are_the_cells_where_the_env_sees_no_target():
         env = make_env(EnvConfig.preset(scenario))
         env.reset(seed=1)
         layout = env.core.layouts[0]
-        checked = unseen = 0
+        checked = shadowed = 0
         try:
             for _ in range(3):
                 uav = sample_free_point(layout, rng, 0.5)
@@ -42,36 +42,56 @@ def test_unseen_cells_are_the_cells_where_the_env_sees_no_target():
                 _, _, centres = CostField.grid(layout)
                 hidden = unseen_cells(env.world_state(), centres, buffer=0.0)
                 free = layout.grid_clearance(centres) >= env.config.target.radius + 0.05
-                cells = np.argwhere(free)
-                for i, j in cells[rng.choice(len(cells), 40, replace=False)]:
+                gx, gy = np.meshgrid(centres - uav[0], centres - uav[1], indexing="ij")
+                near = np.hypot(gx, gy) <= env.config.uav.obs_range + 1.0
+                # Mostly cells in range, where sight, not range, decides; some beyond it.
+                cells = np.concatenate(
+                    [
+                        rng.permutation(np.argwhere(free & near))[:40],
+                        rng.permutation(np.argwhere(free & ~near))[:10],
+                    ]
+                )
+                for i, j in cells:
                     place(env, [uav, ugv, [centres[i], centres[j]]])
                     seen = bool(env.core.observe().infos[UAV]["in_view"][0])
                     assert seen == (not hidden[i, j]), (scenario, uav, centres[i], centres[j])
-                    checked, unseen = checked + 1, unseen + int(hidden[i, j])
+                    checked += 1
+                    in_range = np.hypot(*(centres[[i, j]] - uav)) <= env.config.uav.obs_range
+                    shadowed += bool(hidden[i, j] and in_range)
         finally:
             env.close()
-        assert checked == 120 and 0 < unseen < checked  # both kinds of cell were checked
+        assert checked == 150
+        if scenario == "occluded":  # the line of sight was tested, not only the range
+            assert shadowed >= 10, shadowed
+        else:
+            assert shadowed == 0
 
 
-def _seen_while_the_team_stands_still(target: str, seeds: range) -> list[bool]:
-    """Per episode: whether the UAV sees the target at step 60, the team never moving."""
+def _at_step_60(target: str, seeds: range) -> list[tuple[bool, float]]:
+    """Per episode, the team never moving: whether the UAV sees the target at step 60, and
+    how far from the UAV the target is then."""
     env = make_env(EnvConfig.preset("occluded"), target_policy=target)
-    seen = []
+    out = []
     try:
         for seed in seeds:
             env.reset(seed=seed)
             for _ in range(60):
                 _, _, _, _, infos = env.step({a: np.zeros(2, np.float32) for a in env.agents})
-            seen.append(bool(infos[UAV]["in_view"]))
+            p = env.world_state().positions
+            out.append((bool(infos[UAV]["in_view"]), float(np.hypot(*(p[TARGET] - p[UAV])))))
     finally:
         env.close()
-    return seen
+    return out
 
 
-def test_hide_gets_out_of_a_still_uavs_sight_and_a_random_walk_does_not():
+def test_hide_gets_out_of_a_still_uavs_sight_in_a_shadow_within_its_range():
     seeds = range(2000, 2008)  # every start is seen by the UAV (the env's spawn rule)
-    assert sum(_seen_while_the_team_stands_still("hide", seeds)) <= 1
-    assert sum(_seen_while_the_team_stands_still("random_walk", seeds)) >= 4
+    hide = _at_step_60("hide", seeds)
+    view = EnvConfig().uav.obs_range
+    assert sum(seen for seen, _ in hide) <= 1
+    # Hidden behind a block, not merely out of range (as flee and evasive end up).
+    assert sum(not seen and d < view for seen, d in hide) >= 5, hide
+    assert sum(seen for seen, _ in _at_step_60("random_walk", seeds)) >= 4
 
 
 def test_hide_stands_still_once_hidden():
@@ -80,12 +100,14 @@ def test_hide_stands_still_once_hidden():
     try:
         for seed in range(3000, 3006):
             env.reset(seed=seed)
-            path = []
+            path, seen = [], []
             for _ in range(100):
-                env.step({a: np.zeros(2, np.float32) for a in env.agents})
+                _, _, _, _, infos = env.step({a: np.zeros(2, np.float32) for a in env.agents})
+                seen.append(bool(infos[UAV]["in_view"]))
                 if env.agents:
                     path.append(env.world_state().positions[TARGET].copy())
-            still += float(np.hypot(*(path[-1] - path[-20]))) < 0.2
+            moved = float(np.hypot(*(path[-1] - path[-20])))
+            still += moved < 0.2 and not any(seen[-20:])
     finally:
         env.close()
     assert still >= 5, still

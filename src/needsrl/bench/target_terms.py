@@ -7,7 +7,7 @@ default) on the evaluation episodes. A target that evades well keeps the first t
 one that keeps clear of hazards and reaches its destination keeps the last two near 0 and
 above. The split shows which part of its objective a learned target fails at. With
 ``team="self"`` (``--team self``) each run's own learned team plays instead, against the
-run's target and then against every scripted target: whether a script would have done
+run's target and then against the scripted targets of ``SCRIPTED_TARGETS``: whether a script would have done
 better, by the target's own Eq. 7, against the very team the learned target trained with.
 In a world with ``target_zero_sum: tracking`` the first term is the negated sum of the
 team's growth terms only, as in the reward the env gives the target; with ``none``, 0.
@@ -47,6 +47,8 @@ SLOPE = "tanh slope at the mean"
 gradient that reaches the mean (1 at the centre, ~0 when saturated); shown for such
 networks only."""
 SCRIPTED_TARGETS = ("evasive", "to_destination", "random_walk")
+"""The scripts a target's play is compared with (BENCHMARKS' issue 9 tables were measured
+with these three; ``flee`` and ``hide`` are not among them)."""
 REWARDS = ("run", "paper")
 """What a learned target is scored by (``run_target_terms``'s ``reward``)."""
 
@@ -118,8 +120,8 @@ def run_target_terms(
     """The markdown report: per target, the mean of each term over episodes, with a 95%
     t interval over episodes. ``team``: a scripted team, which meets the scripted
     targets in the default world and each run's learned target in its run's; or ``self``,
-    each run's own learned team, which meets its run's target and then every scripted target
-    in its run's world (is the learned target's play a best response to the team it trained
+    each run's own learned team, which meets its run's target and then each of
+    ``SCRIPTED_TARGETS`` in its run's world (is the learned target's play a best response to the team it trained
     against, or would a script do better by the target's own Eq. 7 against that team?).
     ``reward``: ``run``, each run's target scored by the reward it trained on, or ``paper``,
     by the paper's Eq. 7 (default weights, ``target_zero_sum: total``)."""

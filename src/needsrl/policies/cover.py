@@ -3,7 +3,7 @@
 Added on 2026-12-21, after every run reported in BENCHMARKS.md and docs/REPRODUCTION.md
 up to that day, so no config or hyperparameter of those runs was chosen with it in view.
 No default config trains against it (the team's sparring target is ``evasive``, its
-checkpoint selection ``evasive`` too): it is one of the "strategies that are not in the
+checkpoint selection ``to_destination``): it is one of the "strategies that are not in the
 project" a learned team should also be judged against.
 """
 
@@ -27,7 +27,9 @@ def unseen_cells(state: WorldState, centres: np.ndarray, buffer: float) -> np.nd
     occluded sight (``config.occluded``), behind an obstacle that the line from the camera
     (the UAV's x, y at ``flight_altitude``) to the target's centre there passes through
     (:func:`~needsrl.world.geometry.sight_blocked`, the env's own test). In ``paper`` the
-    UAV sees through obstacles, and only the range hides.
+    UAV sees through obstacles, and only the range hides. The env also tests the four wall
+    slabs; they cannot block a line between two points inside the arena, so the blocks
+    alone give the same answer.
     """
     cfg, layout = state.config, state.layout
     uav = state.positions[UAV]
@@ -53,15 +55,25 @@ class Hide:
     a shadow rather than on its edge. The target takes the look-ahead heading with the
     lowest path cost to the nearest cover (a :class:`CostField` with every cover cell as a
     goal) plus ``flee_weight`` times how far the point lies inside the UGV's view range
-    plus ``buffer``; in cover and away from the UGV it stands still. The cover is found
+    plus ``buffer``, for points inside the UGV's field of view widened by ``cone_margin``
+    radians (outside it the UGV's camera does not see, and a disc around the UGV would
+    outweigh the way to cover); in cover and out of the UGV's view it stands still. The
+    cover is found
     again once the UAV has moved ``replan`` m. It ignores its destination: all it wants is
     not to be seen. Privileged like every script: it knows where the UAV is.
     """
 
-    def __init__(self, flee_weight: float = 4.0, buffer: float = 1.0, replan: float = 0.5):
+    def __init__(
+        self,
+        flee_weight: float = 4.0,
+        buffer: float = 1.0,
+        replan: float = 0.5,
+        cone_margin: float = np.pi / 6,
+    ) -> None:
         self.flee_weight = flee_weight
         self.buffer = buffer
         self.replan = replan
+        self.cone_margin = cone_margin
         self.field: CostField | None = None
         self.seen_from: np.ndarray | None = None
 
@@ -83,11 +95,13 @@ class Hide:
         inflate = state.config.target.radius + 0.1
         _, _, centres = CostField.grid(layout)
         free = layout.grid_clearance(centres) >= inflate
-        unseen = unseen_cells(state, centres, self.buffer) & free
-        # Inside, not on the edge; a layout where only edges are unseen keeps those.
-        cover = binary_erosion(unseen, border_value=1) & free
+        unseen = unseen_cells(state, centres, self.buffer)
+        # Inside a shadow, not on its edge; blocks and walls are no edge (nothing is seen
+        # there), so the cells right behind a block, the deepest shadow, stay cover. A
+        # layout where only edges are unseen keeps those.
+        cover = binary_erosion(unseen | ~free, border_value=1) & free
         if not cover.any():
-            cover = unseen
+            cover = unseen & free
         i, j = np.nonzero(cover)
         self.seen_from = uav.copy()
         self.field = None
@@ -101,9 +115,13 @@ class Hide:
             raise InputError(f"hide drives {TARGET!r} only, not {agent!r}")
         look = Lookahead(state, agent)
         q = look.points
-        ugv = state.positions[UGV]
-        reach = state.config.ugv.obs_range + self.buffer
-        score = self.flee_weight * np.maximum(reach - np.hypot(*(q - ugv).T), 0.0)
+        robot = state.config.ugv
+        d = q - state.positions[UGV]
+        bearing = np.arctan2(d[:, 1], d[:, 0]) - state.headings[UGV]
+        bearing = (bearing + np.pi) % (2 * np.pi) - np.pi
+        in_view = np.abs(bearing) <= np.radians(robot.fov_deg) / 2 + self.cone_margin
+        inside = np.maximum(robot.obs_range + self.buffer - np.hypot(d[:, 0], d[:, 1]), 0.0)
+        score = self.flee_weight * inside * in_view
         field = self._cover_field(state)
         if field is not None:
             score = score + field(q)

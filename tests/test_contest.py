@@ -191,6 +191,7 @@ def test_bench_contest_scores_every_match_on_every_layout_family(tiny_run):
     matches = {(r["match"], r["layouts"]) for r in rows}
     assert ("team vs evasive", "training layouts") in matches
     assert ("team vs to_destination", "training layouts") in matches
+    assert ("team vs hide", "training layouts") in matches  # the held-out target
     for family in LAYOUT_FAMILIES:
         assert ("team vs evasive", family) in matches
     assert ("greedy_pursuit vs its target", "training layouts") in matches

@@ -76,6 +76,9 @@ class Hide:
         self.cone_margin = cone_margin
         self.field: CostField | None = None
         self.seen_from: np.ndarray | None = None
+        self.free: tuple[object, np.ndarray, np.ndarray] | None = None
+        """(layout, grid centres, free cells): the layout's part of the cover, kept while
+        the layout is the same (the cover is found again every few steps)."""
 
     def reset(self, rng: np.random.Generator) -> None:
         self.field = None
@@ -93,8 +96,10 @@ class Hide:
             return self.field
         layout = state.layout
         inflate = state.config.target.radius + 0.1
-        _, _, centres = CostField.grid(layout)
-        free = layout.grid_clearance(centres) >= inflate
+        if self.free is None or self.free[0] is not layout:
+            _, _, centres = CostField.grid(layout)
+            self.free = (layout, centres, layout.grid_clearance(centres) >= inflate)
+        _, centres, free = self.free
         unseen = unseen_cells(state, centres, self.buffer)
         # Inside a shadow, not on its edge; blocks and walls are no edge (nothing is seen
         # there), so the cells right behind a block, the deepest shadow, stay cover. A

@@ -11,6 +11,7 @@ from pathlib import Path
 from needsrl.cli.common import positive as _positive
 from needsrl.cli.experiments import add_experiment_commands
 from needsrl.configs import InputError, apply_overrides, load_yaml, parse_cli_overrides
+from needsrl.policies import TEAM_POLICIES
 from needsrl.world.config import EnvConfig
 
 
@@ -287,8 +288,8 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument(
         "--team",
         default="self",
-        help="self (the run's team) or a scripted team (greedy_pursuit, random_walk, random, "
-        "static) against the run's trained target",
+        help=f"self (the run's team) or a scripted team ({', '.join((*TEAM_POLICIES, 'random', 'static'))}) against "
+        "the run's trained target",
     )
     e.add_argument(
         "--env",

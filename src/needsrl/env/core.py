@@ -96,6 +96,7 @@ class TrackingCore:
         self.destination = np.zeros((b, 2))
         self.steps = np.zeros(b, np.int64)
         self.tracked_steps = np.zeros(b, np.int64)
+        self.tracked = np.ones(b, bool)  # a team robot saw the target at the last observe()
         self.trails = np.zeros((b, cfg.max_steps + 1, 3, 2))
         self.last_needs: NeedsStep | None = None  # set by every observe()
 
@@ -253,6 +254,7 @@ class TrackingCore:
         )
         comm_link = team_d < cfg.comm_range
         tracked = in_view.any(1)
+        self.tracked = tracked.copy()
         # Ground cameras look ahead at ground level, so they never see the UAV overhead.
         seen = {
             UAV: [(iG, TEAM_ROBOT, uav_sees[:, 1]), (iT, TARGET_ROBOT, uav_sees[:, 0])],
@@ -351,6 +353,7 @@ class TrackingCore:
             },
             destination=self.destination[b].copy(),
             step=int(self.steps[b]),
+            target_in_view=bool(self.tracked[b]),
         )
 
     def close(self) -> None:

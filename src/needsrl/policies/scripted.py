@@ -289,6 +289,48 @@ class Intercept(GreedyPursuit):
         return np.clip(ahead, -half, half)
 
 
+class LastSeen(GreedyPursuit):
+    """:class:`GreedyPursuit` that knows only what the team sees: a fair scripted rival for
+    learned teams, which see no more.
+
+    While a team robot sees the target (``state.target_in_view``, the env's ``tracked``)
+    it heads for the target, and estimates its velocity from two sightings in a row (the
+    displacement over ``decision_dt``; zero after a single sighting). Out of sight, it
+    heads for the last sighting moved on by that velocity for the time since, inside the
+    arena. The UAV and the UGV each keep this memory, from the same states, so they agree;
+    like the env's ``tracked``, it ignores the comm range. Every other script is
+    privileged: it reads where the target is at every step.
+    """
+
+    name = "last_seen"
+
+    def __init__(self, slow_down: float = 1.0, replan: float = 1.0) -> None:
+        super().__init__(slow_down, replan)
+        self.reset(np.random.default_rng(0))
+
+    def reset(self, rng: np.random.Generator) -> None:
+        super().reset(rng)
+        self.seen_at: np.ndarray | None = None
+        self.seen_step = -1
+        self.velocity = np.zeros(2)
+
+    def goal(self, state: WorldState, agent: str) -> np.ndarray:
+        if state.target_in_view and state.step != self.seen_step:
+            q = state.positions[TARGET]
+            if self.seen_at is not None and self.seen_step == state.step - 1:
+                self.velocity = (q - self.seen_at) / state.config.decision_dt
+            else:
+                self.velocity = np.zeros(2)
+            self.seen_at, self.seen_step = q.copy(), state.step
+        if self.seen_at is None:  # not yet seen this episode: hold position
+            return state.positions[agent]
+        ahead = self.seen_at + self.velocity * (state.step - self.seen_step) * (
+            state.config.decision_dt
+        )
+        half = state.layout.half - state.config.robot(agent).radius
+        return np.clip(ahead, -half, half)
+
+
 POLICIES: dict[str, Callable[[], Policy]] = {
     "random_walk": RandomWalk,
     "to_destination": ToDestination,
@@ -297,11 +339,12 @@ POLICIES: dict[str, Callable[[], Policy]] = {
     "hide": Hide,
     "greedy_pursuit": GreedyPursuit,
     "intercept": Intercept,
+    "last_seen": LastSeen,
 }
 """Scripted policies by name; each entry builds a fresh policy."""
-TARGET_POLICIES = tuple(sorted(set(POLICIES) - {"greedy_pursuit", "intercept"}))
+TARGET_POLICIES = tuple(sorted(set(POLICIES) - {"greedy_pursuit", "intercept", "last_seen"}))
 """The names of the scripted policies that can drive the target."""
-TEAM_POLICIES = ("greedy_pursuit", "intercept", "random_walk")
+TEAM_POLICIES = ("greedy_pursuit", "intercept", "last_seen", "random_walk")
 """The names of the scripted policies that can drive UAV and UGV."""
 
 

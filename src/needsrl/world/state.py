@@ -28,3 +28,6 @@ class WorldState:
     """The target's destination ``(x, y)``."""
     step: int
     """Decision steps taken in this episode."""
+    target_in_view: bool = True
+    """Whether a team robot saw the target at this state (the env's ``tracked``): what a
+    scripted team limited to the team's own sight may read of the target."""

@@ -11,7 +11,7 @@ import pytest
 from conftest import QUICK_FIG4
 
 from needsrl.cli.main import main
-from needsrl.configs import InputError
+from needsrl.configs import InputError, save_yaml
 from needsrl.experiments import fig4
 from needsrl.experiments.crossplay import sweep_runs
 from needsrl.experiments.records import (
@@ -22,7 +22,7 @@ from needsrl.experiments.records import (
     read_record,
     restore_records,
 )
-from needsrl.experiments.sweep import SUMMARY_FILE, run_status, run_sweep
+from needsrl.experiments.sweep import SPEC_FILE, SUMMARY_FILE, SweepSpec, run_status, run_sweep
 from needsrl.training.checkpoint import load_checkpoint
 from needsrl.training.config import TrainConfig
 from needsrl.training.trainer import Trainer
@@ -75,6 +75,20 @@ def test_restored_records_are_finished_runs_that_draw_the_same_fig4(
     assert sorted(done["archived"]) == names and done["uncached"] == []
     for name in (METRICS_GZ, RECORD_FILE, "fig4_eval.json", "fig4b_frame.npz"):
         assert (tmp_path / "re" / ALL_S0 / name).read_bytes() == (run / name).read_bytes()
+
+
+def test_a_sweep_of_other_fields_has_no_fig4_caches_to_lack(quick_fig4, tmp_path, capsys):
+    """Only a Fig. 4 sweep's records are told that they lack Fig. 4's caches."""
+    spec = json.loads(json.dumps(fig4.fig4_spec(fig4.QUICK_ENV_STEPS, 2, quick=True).base))
+    spec["team_agent.needs_mode"] = "all"
+    sweep = tmp_path / "other"
+    shutil.copytree(quick_fig4 / "runs" / ALL_S0, sweep / "base-s0")
+    for name in ("fig4_eval.json", "fig4b_frame.npz"):
+        (sweep / "base-s0" / name).unlink()
+    save_yaml(SweepSpec(name="other", base=spec, seeds=(0,)), sweep / SPEC_FILE)
+    assert main(["archive", str(sweep), "--out", str(tmp_path / "rec")]) == 0
+    assert "base-s0" in capsys.readouterr().out
+    assert archive_sweep(sweep, tmp_path / "rec2") == {"archived": ["base-s0"], "uncached": []}
 
 
 def test_restore_leaves_existing_run_folders_and_a_larger_budget_is_refused(

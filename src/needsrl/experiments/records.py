@@ -175,7 +175,9 @@ def archive_run(run: str | Path, dest: str | Path) -> dict[str, Any]:
 def archive_sweep(sweep: str | Path, dest: str | Path) -> dict[str, list[str]]:
     """A record of every finished run of the sweep folder ``sweep`` in ``dest``, with the
     sweep's spec; returns ``{"archived": names, "uncached": names}``, the second the runs
-    whose records lack a cache of ``CACHES`` (left out: runs not finished)."""
+    of a Fig. 4 sweep (its grid varies the needs mode) whose records lack a cache of
+    ``CACHES``; other sweeps have no such caches to lack (left out: runs not finished)."""
+    from needsrl.experiments.fig4 import GRID_FIELD
     from needsrl.experiments.sweep import (
         SPEC_FILE,
         check_spec_file,
@@ -196,7 +198,11 @@ def archive_sweep(sweep: str | Path, dest: str | Path) -> dict[str, list[str]]:
     for r in done:
         archive_run(sweep / r.name, dest / r.name)
     save_spec(spec, dest)
-    uncached = [r.name for r in done if not all((dest / r.name / c).exists() for c in CACHES)]
+    uncached = [
+        r.name
+        for r in done
+        if GRID_FIELD in spec.grid and not all((dest / r.name / c).exists() for c in CACHES)
+    ]
     return {"archived": [r.name for r in done], "uncached": uncached}
 
 

@@ -16,7 +16,7 @@ rm -f "$STOP"
 fig4=results/fig4/runs
 # The runs finished in earlier sessions come back from their records (committed in
 # records/NAME), as finished runs.
-for name in fig4 occluded_lambda; do
+for name in fig4 occluded_lambda occluded_selfplay; do
   into=results/$name; [ "$name" != fig4 ] || into=$fig4
   [ ! -e records/$name/sweep.yaml ] || $BIN/needsrl restore records/$name --into $into
 done
@@ -36,12 +36,14 @@ run() {  # SPEC OUT RUN_NAME
 # The order is what a session can finish. Issue 9 first: the occluded scenario at GAE
 # lambda 0.5 (three runs; scored with `needsrl bench contest` while their checkpoints
 # exist, then archived). Then Fig. 4 seed by seed, so that every variant gains seeds at
-# the same pace (All-Needs' five seeds, Fig. 3's source, are finished).
+# the same pace (All-Needs' five seeds, Fig. 3's source, are finished). Then issue 9's
+# self-play where a target can hide (about an hour a run in occluded).
 lane() {
   for s in 0 1 2; do run specs/occluded_lambda.yaml results/occluded_lambda "base-s$s"; done
   for s in 0 1 2 3 4; do
     for v in all own others none; do run $fig4/sweep.yaml $fig4 "needs_mode=$v-s$s"; done
   done
+  for s in 0 1 2; do run specs/occluded_selfplay.yaml results/occluded_selfplay "base-s$s"; done
 }
 lane &
 lane1=$!

@@ -75,6 +75,9 @@ def test_the_interval_of_a_difference_keeps_its_level_at_three_seeds():
     assert excluded < 0.08, excluded
     assert t_interval([1.0, 1.0, 1.0], [0.9, 0.95, 0.92])[1] > 0  # one sample without spread
     assert t_interval([2.0, 2.0]) == (2.0, 2.0, 2.0)
+    value, low, high = t_interval([1.0], [0.9, 0.95, 0.92])  # one seed: no variance to use
+    assert value == pytest.approx(1.0 - np.mean([0.9, 0.95, 0.92]))
+    assert np.isnan(low) and np.isnan(high)
 
 
 def test_the_claims_fail_where_the_data_says_otherwise():

@@ -131,6 +131,11 @@ def test_the_trained_target_is_scored_against_a_scripted_team(tiny_run):
     assert "target_0" in greedy["returns"]
     # The same target network against two teams: the team's side really changed.
     assert greedy["team_return"] != pytest.approx(static["team_return"])
+    for result in (greedy, static):  # the team's return, split by need (Eq. 6)
+        terms = result["team_terms"]
+        assert list(terms) == ["existence", "relatedness", "growth"]
+        assert sum(terms.values()) == pytest.approx(result["team_return"], abs=1e-6)
+    assert greedy["team_terms"]["growth"] != pytest.approx(static["team_terms"]["growth"])
     with pytest.raises(InputError, match="team: a scripted team"):
         evaluate_run(tiny_run, episodes=1, team="greedy_pursuit", target="evasive")
     with pytest.raises(InputError, match="team: got 'evasive'"):

@@ -219,7 +219,9 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
                 f"target {r['target']} ({r['actions']} actions{fixed}, {r['episodes']} "
                 f"episodes{', world' + world if world else ''}): success "
                 f"{r['success_rate']:.2f}, tracked {r['tracked_fraction']:.3f}, team return "
-                f"{r['team_return']:.1f}, in view of "
+                f"{r['team_return']:.1f} ("
+                + ", ".join(f"{k} {v:.1f}" for k, v in r["team_terms"].items())
+                + "), in view of "
                 + " / ".join(f"{a} {v:.3f}" for a, v in r["in_view_fraction"].items())
             )
     return 0

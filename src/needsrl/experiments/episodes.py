@@ -124,6 +124,10 @@ class EpisodeLog:
     """Per agent of the env, one return per episode."""
     in_view: dict[str, list[float]] = field(default_factory=dict)
     """Per team robot, the fraction of each episode's steps in which it saw the target."""
+    team_terms: list[list[float]] = field(default_factory=list)
+    """Per episode, the team's return split by need (Eq. 6 summed over UAV and UGV): mu N_E,
+    gamma N_R and epsilon N_G, in :data:`NEED_TERMS` order; they add up to the team
+    return."""
 
     def summary(self) -> dict[str, Any]:
         """Means over the episodes: success, tracked fraction, team and per-agent returns."""
@@ -136,8 +140,14 @@ class EpisodeLog:
             "team_return": float(np.mean(team_returns)),
             "returns": {a: float(np.mean(r)) for a, r in self.returns.items()},
             "in_view_fraction": {a: float(np.mean(v)) for a, v in self.in_view.items()},
+            "team_terms": dict(zip(NEED_TERMS, np.mean(self.team_terms, 0).tolist(), strict=True))
+            if self.team_terms
+            else {},
         }
 
+
+NEED_TERMS = ("existence", "relatedness", "growth")
+"""The three parts of a robot's Eq. 6 reward, in the order of the env's ``needs``."""
 
 StepHook = Callable[[VectorTrackingEnv, dict, dict], None]
 """``hook(env, rewards, infos)`` after every step, before the env's autoreset is visible."""
@@ -176,6 +186,7 @@ def _play(
     n, agents = env.num_envs, env.possible_agents
     team = [a for a in TEAM if a in agents]
     log = EpisodeLog(returns={a: [] for a in agents}, in_view={a: [] for a in team})
+    weights = {a: np.asarray(env.config.robot(a).need_weights) for a in team}
     played = 0
     while played < episodes:
         batch_seed = seed + played
@@ -183,6 +194,7 @@ def _play(
         actor.reset(env, batch_seed)
         total = {a: np.zeros(n) for a in agents}
         seen = {a: np.zeros(n) for a in team}
+        terms = np.zeros((n, 3))
         steps = 0
         while True:
             obs, rewards, _, truncations, infos = env.step(actor(obs))
@@ -192,6 +204,7 @@ def _play(
                 total[a] += rewards[a]
             for a in team:
                 seen[a] += infos[a]["in_view"]
+                terms += infos[a]["needs"] * weights[a]
             steps += 1
             if truncations[agents[0]].all():
                 break
@@ -203,5 +216,7 @@ def _play(
             log.returns[a] += total[a][:take].tolist()
         for a in team:
             log.in_view[a] += (seen[a][:take] / steps).tolist()
+        if team:
+            log.team_terms += terms[:take].tolist()
         played += take
     return log

@@ -142,3 +142,16 @@ def test_cached_json_computes_once_and_again_when_stale_or_torn(tmp_path):
         assert cached_json(path, {"episodes": 6}, compute, "record")["score"] == len(calls)
     assert len(calls) == 5
     assert json.loads(path.read_text()) == {"key": {"episodes": 6}, "record": {"score": 5}}
+
+
+def test_json_text_writes_an_undefined_interval_as_null():
+    import json
+
+    import numpy as np
+
+    from needsrl.configs import json_text
+
+    value = {"low": float("nan"), "high": np.float64("inf"), "rows": [1.5, (float("-inf"), 2)]}
+    text = json_text(value)
+    assert "NaN" not in text and "Infinity" not in text
+    assert json.loads(text) == {"low": None, "high": None, "rows": [1.5, [None, 2]]}

@@ -78,6 +78,7 @@ def test_the_interval_of_a_difference_keeps_its_level_at_three_seeds():
     value, low, high = t_interval([1.0], [0.9, 0.95, 0.92])  # one seed: no variance to use
     assert value == pytest.approx(1.0 - np.mean([0.9, 0.95, 0.92]))
     assert np.isnan(low) and np.isnan(high)
+    assert all(np.isnan(t_interval([1.0], [0.9, 0.9])[1:]))  # the other without spread too
 
 
 def test_the_claims_fail_where_the_data_says_otherwise():

@@ -457,39 +457,6 @@ def test_intercept_leads_a_moving_target_and_matches_greedy_on_a_still_one():
     env.close()
 
 
-def test_world_state_says_whether_the_team_sees_the_target():
-    env = make_env(scenario="occluded")
-    env.reset(seed=3)
-    seen = []
-    for _ in range(40):
-        _, _, _, _, infos = env.step({a: env.action_space(a).sample() for a in env.agents})
-        assert env.world_state().target_in_view == bool(infos[UAV]["tracked"])
-        seen.append(bool(infos[UAV]["tracked"]))
-    env.close()
-    assert any(seen), "the check must see the target at least once"
-
-
-def test_last_seen_pursues_the_last_sighting_moved_on_by_its_velocity():
-    env = make_env(n_obstacles=0)
-    env.reset(seed=0)
-    core = env.core
-    policy = LastSeen()
-    core.pos[0] = [[0.0, 0.0], [-6.0, 0.0], [6.0, 0.0]]
-    core.steps[0], core.tracked[0] = 5, True
-    np.testing.assert_allclose(policy.goal(env.world_state(), UAV), [6.0, 0.0])
-    core.pos[0, 2], core.steps[0] = [6.0, 0.2], 6  # seen again one step on: 2 m/s in +y
-    np.testing.assert_allclose(policy.goal(env.world_state(), UAV), [6.0, 0.2])
-    # Out of sight three steps later, wherever it really is: the sighting moved on 0.6 m.
-    core.pos[0, 2], core.steps[0], core.tracked[0] = [-8.0, -8.0], 9, False
-    state = env.world_state()
-    np.testing.assert_allclose(policy.goal(state, UAV), [6.0, 0.8])
-    np.testing.assert_allclose(policy.goal(state, UGV), [6.0, 0.8])
-    assert policy(state, UAV)[1] > 0 and GreedyPursuit()(state, UAV)[1] < 0, "privileged"
-    policy.reset(np.random.default_rng(0))  # a new episode forgets the sightings
-    np.testing.assert_allclose(policy.goal(state, UAV), state.positions[UAV])
-    env.close()
-
-
 def test_flee_runs_directly_away_from_the_ugv_in_the_open():
     env = make_env(n_obstacles=0)
     env.reset(seed=0)

@@ -87,7 +87,8 @@ def test_a_sweep_of_other_fields_has_no_fig4_caches_to_lack(quick_fig4, tmp_path
         (sweep / "base-s0" / name).unlink()
     save_yaml(SweepSpec(name="other", base=spec, seeds=(0,)), sweep / SPEC_FILE)
     assert main(["archive", str(sweep), "--out", str(tmp_path / "rec")]) == 0
-    assert "base-s0" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "base-s0" in out and "no Fig. 4 caches" not in out
     assert archive_sweep(sweep, tmp_path / "rec2") == {"archived": ["base-s0"], "uncached": []}
 
 

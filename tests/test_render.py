@@ -38,6 +38,8 @@ def make_state(config: EnvConfig | None = None, step: int = 0) -> WorldState:
         velocities={a: np.zeros(2) for a in ROBOTS},
         destination=np.array([15.0, -15.0]),
         step=step,
+        sees_target={UAV: True, UGV: False},
+        comm_link=True,
     )
 
 

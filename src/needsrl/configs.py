@@ -257,6 +257,22 @@ def load_yaml(cls: type[C], path: str | Path) -> C:
         raise InputError(f"{path}: {err}") from err
 
 
+def json_text(value: Any, indent: int | None = 1) -> str:
+    """``value`` as JSON that strict parsers read: NaN and infinities (an interval that
+    does not exist, such as Welch's of a single seed) become ``null``."""
+
+    def finite(v: Any) -> Any:
+        if isinstance(v, float) and not math.isfinite(v):
+            return None
+        if isinstance(v, dict):
+            return {k: finite(x) for k, x in v.items()}
+        if isinstance(v, list | tuple):
+            return [finite(x) for x in v]
+        return v
+
+    return json.dumps(finite(value), indent=indent, allow_nan=False)
+
+
 def write_text_atomic(path: str | Path, text: str) -> None:
     """Write ``text`` to ``path`` via a temporary file and a rename: a reader (or a run
     killed mid-write) never sees half a file."""

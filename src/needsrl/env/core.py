@@ -96,7 +96,10 @@ class TrackingCore:
         self.destination = np.zeros((b, 2))
         self.steps = np.zeros(b, np.int64)
         self.tracked_steps = np.zeros(b, np.int64)
-        self.tracked = np.ones(b, bool)  # a team robot saw the target at the last observe()
+        # What the team saw at the last observe(): each team robot's sight of the target, and
+        # whether the two could share it (for scripted teams limited to the team's sight).
+        self.team_sees = np.zeros((b, 2), bool)
+        self.comm_link = np.zeros(b, bool)
         self.trails = np.zeros((b, cfg.max_steps + 1, 3, 2))
         self.last_needs: NeedsStep | None = None  # set by every observe()
 
@@ -254,7 +257,7 @@ class TrackingCore:
         )
         comm_link = team_d < cfg.comm_range
         tracked = in_view.any(1)
-        self.tracked = tracked.copy()
+        self.team_sees, self.comm_link = in_view.copy(), comm_link.copy()
         # Ground cameras look ahead at ground level, so they never see the UAV overhead.
         seen = {
             UAV: [(iG, TEAM_ROBOT, uav_sees[:, 1]), (iT, TARGET_ROBOT, uav_sees[:, 0])],
@@ -353,7 +356,8 @@ class TrackingCore:
             },
             destination=self.destination[b].copy(),
             step=int(self.steps[b]),
-            target_in_view=bool(self.tracked[b]),
+            sees_target={a: bool(self.team_sees[b, i]) for i, a in enumerate(TEAM)},
+            comm_link=bool(self.comm_link[b]),
         )
 
     def close(self) -> None:

@@ -4,13 +4,12 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from needsrl.configs import write_text_atomic
+from needsrl.configs import json_text, write_text_atomic
 from needsrl.experiments.baselines import METHODS
 from needsrl.experiments.baselines_scores import TARGETS, TEAM
 from needsrl.experiments.claims import final_return
@@ -217,7 +216,7 @@ def write_report(
         },
         "curves": drawn,
     }
-    write_text_atomic(out / "baselines.json", json.dumps(result, indent=1))
+    write_text_atomic(out / "baselines.json", json_text(result))
     write_text_atomic(out / "baselines.md", markdown(setting, summary, final, runs))
     return result
 

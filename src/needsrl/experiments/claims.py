@@ -116,7 +116,7 @@ def steps_to(steps: np.ndarray, returns: np.ndarray, tau: float) -> float:
 
 def _worst(claims: list[Claim]) -> Claim:
     """The comparison that decides an "all of them" claim: the smallest margin."""
-    return min(claims, key=lambda c: c.low)
+    return min(claims, key=lambda c: -np.inf if np.isnan(c.low) else c.low)  # NaN: no margin
 
 
 def fig4_claims(

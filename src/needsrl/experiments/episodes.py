@@ -163,6 +163,8 @@ def play_episodes(
     """Play ``episodes`` episodes in batches of ``env.num_envs`` worlds (see module doc)."""
     if not isinstance(episodes, int) or isinstance(episodes, bool) or episodes < 1:
         raise InputError(f"episodes: got {episodes!r}; allowed: an integer >= 1")
+    if env.autoreset:  # the last step's infos would be the next episode's
+        raise InputError("env: play_episodes needs autoreset=False; allowed: such an env")
     with one_torch_thread():
         return _play(env, episodes, actor, seed, on_step)
 

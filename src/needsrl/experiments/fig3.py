@@ -27,7 +27,6 @@ Student's t intervals over the runs' means).
 
 from __future__ import annotations
 
-import json
 import math
 import textwrap
 from dataclasses import dataclass
@@ -38,7 +37,7 @@ import numpy as np
 from tqdm import tqdm
 
 from needsrl.agents.networks import FixedNeeds
-from needsrl.configs import InputError, load_yaml, write_text_atomic
+from needsrl.configs import InputError, json_text, load_yaml, write_text_atomic
 from needsrl.env.core import acting_robots
 from needsrl.env.vector import VectorTrackingEnv
 from needsrl.experiments.episodes import NetworkActor
@@ -299,7 +298,7 @@ def run_fig3(
     for p in PANELS:
         mine = [frames[c] for c in range(len(cells)) if cells[c][0] == p]
         _plot(result, p, len(grid.rows), frames[0], mine, out / f"fig{p}.png")
-    write_text_atomic(out / "fig3.json", json.dumps(result, indent=1) + "\n")
+    write_text_atomic(out / "fig3.json", json_text(result) + "\n")
     write_text_atomic(out / "fig3.md", fig3_markdown(result))
     return result
 

@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from needsrl.configs import InputError, cached_json, write_atomic, write_text_atomic
+from needsrl.configs import InputError, cached_json, json_text, write_atomic, write_text_atomic
 from needsrl.experiments.claims import (
     claims_json,
     claims_markdown,
@@ -337,8 +337,8 @@ def run_fig4(
         "evaluations": evals,
         "claims": claims_json(claims),
     }
-    write_text_atomic(out / "fig4.json", json.dumps(result, indent=1))
-    write_text_atomic(out / "claims.json", json.dumps(claims_json(claims), indent=1))
+    write_text_atomic(out / "fig4.json", json_text(result))
+    write_text_atomic(out / "claims.json", json_text(claims_json(claims)))
     write_text_atomic(out / "claims.md", claims_markdown(claims) + "\n")
     return result
 

@@ -32,8 +32,8 @@ def t_interval(
 ) -> tuple:
     """``(value, low, high)``: the mean of ``x`` (or, given ``y``, the difference of the
     means) and its 95% t interval: Student's for one sample, Welch's for two independent
-    ones. Samples without spread give a point interval; a difference with one sample of a
-    single value and spread in the other has no interval (NaN). ``bounds``: the range the mean
+    ones. Samples without spread give a point interval; a difference with a sample of one
+    value has no interval (NaN: Welch's needs each sample's variance). ``bounds``: the range the mean
     lies in (``RATE`` for a rate; for a difference of rates, ``(-1, 1)``), which the
     interval is cut to: a symmetric t interval of rates near 1 reaches past 1, where the
     mean cannot be."""
@@ -47,10 +47,10 @@ def _t_interval(x: Sequence[float], y: Sequence[float] | None) -> tuple:
     a = np.asarray(x, dtype=np.float64)
     b = None if y is None else np.asarray(y, dtype=np.float64)
     value = float(a.mean() - (0.0 if b is None else b.mean()))
-    if all(len(s) < 2 or np.ptp(s) == 0 for s in ([a] if b is None else [a, b])):
-        return value, value, value
     if b is not None and min(len(a), len(b)) < 2:  # Welch's needs each sample's variance
         return value, float("nan"), float("nan")
+    if all(len(s) < 2 or np.ptp(s) == 0 for s in ([a] if b is None else [a, b])):
+        return value, value, value
     with warnings.catch_warnings():  # one sample without spread (every seed 1.0) is fine
         warnings.filterwarnings("ignore", "Precision loss", RuntimeWarning)
         if b is None:

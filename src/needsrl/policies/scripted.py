@@ -290,22 +290,25 @@ class Intercept(GreedyPursuit):
 
 
 class LastSeen(GreedyPursuit):
-    """:class:`GreedyPursuit` that knows only what the team sees: a fair scripted rival for
-    learned teams, which see no more.
+    """:class:`GreedyPursuit` that knows only what the robot's observation holds: a fair
+    scripted rival for learned teams, which know no more.
 
-    While a team robot sees the target (``state.target_in_view``, the env's ``tracked``)
-    it heads for the target, and estimates its velocity from two sightings in a row (the
-    displacement over ``decision_dt``; zero after a single sighting). Out of sight, it
-    heads for the last sighting moved on by that velocity for the time since, inside the
-    arena. The UAV and the UGV each keep this memory, from the same states, so they agree;
-    like the env's ``tracked``, it ignores the comm range. Every other script is
-    privileged: it reads where the target is at every step.
+    While the robot knows where the target is (``state.team_robot_knows_target``: its own
+    camera sees it, or its mate's does and the two are within ``comm_range``) it heads for
+    the target, and estimates the target's velocity from the last two sightings (the
+    displacement over the time between them; zero after the first). Out of sight it heads
+    for the last sighting moved on by that velocity for the time since, at most
+    ``max_lead`` s (set once, not tuned: past a few seconds a heading says little of where
+    a target went), inside the arena. Before any sighting it holds its position. It plans
+    round obstacles with the whole layout, as every script does (the learned robots see
+    their maps only). Every other script is privileged: it reads where the target is.
     """
 
     name = "last_seen"
 
-    def __init__(self, slow_down: float = 1.0, replan: float = 1.0) -> None:
+    def __init__(self, max_lead: float = 3.0, slow_down: float = 1.0, replan: float = 1.0):
         super().__init__(slow_down, replan)
+        self.max_lead = max_lead
         self.reset(np.random.default_rng(0))
 
     def reset(self, rng: np.random.Generator) -> None:
@@ -315,20 +318,17 @@ class LastSeen(GreedyPursuit):
         self.velocity = np.zeros(2)
 
     def goal(self, state: WorldState, agent: str) -> np.ndarray:
-        if state.target_in_view and state.step != self.seen_step:
+        dt = state.config.decision_dt
+        if state.team_robot_knows_target(agent) and state.step != self.seen_step:
             q = state.positions[TARGET]
-            if self.seen_at is not None and self.seen_step == state.step - 1:
-                self.velocity = (q - self.seen_at) / state.config.decision_dt
-            else:
-                self.velocity = np.zeros(2)
+            if self.seen_at is not None and self.seen_step < state.step:
+                self.velocity = (q - self.seen_at) / ((state.step - self.seen_step) * dt)
             self.seen_at, self.seen_step = q.copy(), state.step
-        if self.seen_at is None:  # not yet seen this episode: hold position
+        if self.seen_at is None:  # not seen yet this episode
             return state.positions[agent]
-        ahead = self.seen_at + self.velocity * (state.step - self.seen_step) * (
-            state.config.decision_dt
-        )
+        lead = min((state.step - self.seen_step) * dt, self.max_lead)
         half = state.layout.half - state.config.robot(agent).radius
-        return np.clip(ahead, -half, half)
+        return np.clip(self.seen_at + self.velocity * lead, -half, half)
 
 
 POLICIES: dict[str, Callable[[], Policy]] = {

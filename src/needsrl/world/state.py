@@ -28,6 +28,13 @@ class WorldState:
     """The target's destination ``(x, y)``."""
     step: int
     """Decision steps taken in this episode."""
-    target_in_view: bool = True
-    """Whether a team robot saw the target at this state (the env's ``tracked``): what a
-    scripted team limited to the team's own sight may read of the target."""
+    sees_target: dict[str, bool]
+    """Per team robot, whether its own camera sees the target at this state."""
+    comm_link: bool
+    """Whether the team robots are within ``comm_range`` and share what they see."""
+
+    def team_robot_knows_target(self, agent: str) -> bool:
+        """What a team robot's observation holds: it sees the target, or its mate does and
+        the two are linked (the mate's map comes over the link)."""
+        mate = next(a for a in self.sees_target if a != agent)
+        return self.sees_target[agent] or (self.comm_link and self.sees_target[mate])

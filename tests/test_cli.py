@@ -64,7 +64,7 @@ def test_a_bug_keeps_its_traceback(monkeypatch):
     """Only the project's InputError becomes one line; a ValueError from a bug propagates."""
     import pytest
 
-    from needsrl.cli import main as cli
+    from needsrl.cli import evaluate as cli
 
     def broken(args):
         raise ValueError("an internal bug, not bad input")

@@ -66,6 +66,20 @@ def test_too_few_seeds_give_no_verdict_even_where_the_seeds_agree():
     assert claims[0].low > 0 and claims[4].low > 0  # the intervals alone would have said yes
 
 
+def test_a_variant_with_one_seed_beside_others_with_more_gives_no_interval():
+    curves = _curves(
+        {"all": 50.0, "own": 30.0, "others": 25.0, "none": 5.0},
+        {"all": 1.0, "own": 0.5, "others": 0.2, "none": 0.5},
+        seeds=3,
+    )
+    curves["others"] = curves["others"][:1]  # as a sweep part-way through
+    success = {"all": [1.0, 0.9, 1.0], "own": [0.9, 0.95, 0.9], "others": [0.5], "none": [0.1] * 3}
+    claims = fig4_claims(curves, success)
+    assert [c.verdict for c in claims] == [INCONCLUSIVE] * 5, claims
+    others = [c for c in claims if "Others" in c.claim]
+    assert others and all(np.isnan(c.low) and np.isnan(c.high) for c in others), others
+
+
 def test_the_interval_of_a_difference_keeps_its_level_at_three_seeds():
     # Two variants with the same mean: a 95% interval should exclude zero ~5% of the time
     # (a percentile bootstrap does so in ~22% at three seeds each).

@@ -26,6 +26,7 @@ Definitions (the paper states the claims in words only; these are ours):
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, replace
 from typing import Any
@@ -64,9 +65,15 @@ class Claim:
 
 def interval(samples: Sequence[Sequence[float]], statistic: Callable[..., Any]) -> tuple:
     """``(value, low, high)``: the statistic of the samples and its 95% percentile bootstrap
-    interval; samples without spread give a point interval."""
+    interval; samples without spread give a point interval, and a sample of one value
+    (one seed of a variant, while the others have more) none: NaN, as a resampling of it
+    says nothing (and a spread of one value is itself undefined)."""
     arrays = [np.asarray(s, dtype=np.float64) for s in samples]
-    value = float(statistic(*arrays, axis=-1))
+    with warnings.catch_warnings():  # the spread of one value: NaN, said by the docstring
+        warnings.simplefilter("ignore", RuntimeWarning)
+        value = float(statistic(*arrays, axis=-1))
+    if any(len(a) < 2 for a in arrays) and len({len(a) for a in arrays}) > 1:
+        return value, float("nan"), float("nan")
     if all(len(a) < 2 or np.ptp(a) == 0 for a in arrays):
         return value, value, value
     res = stats.bootstrap(
@@ -132,7 +139,7 @@ def fig4_claims(
     seeds = min(len(runs) for runs in [*curves.values(), *success.values()])
     if seeds >= MIN_SEEDS:
         return claims
-    note = f" ({seeds} seeds a variant: a verdict needs at least {MIN_SEEDS})"
+    note = f" ({seeds} seed{'s' * (seeds != 1)} a variant: a verdict needs at least {MIN_SEEDS})"
     return [replace(c, statistic=c.statistic + note, verdict=INCONCLUSIVE) for c in claims]
 
 

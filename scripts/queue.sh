@@ -50,9 +50,16 @@ lane1=$!
 sleep 120  # by then lane 1 holds its run: this lane takes the next one
 lane
 wait $lane1
-# Before a session ends (after stopping the queue): `needsrl reproduce fig4 --out
-# results/fig4 --no-train` caches the finished runs' evaluations, then `needsrl archive
-# results/fig4/runs --out records/fig4` records them for the next session. Once every run
-# is finished, the full pipeline:
+# The lanes are done (or LAST_START passed): record what finished, so that committing
+# records/ is all that is left before the session ends. Fig. 4's evaluations are cached
+# first (`--no-train`; it refuses to draw while a variant has no finished run, which is
+# no failure here). Stopped by the stop file, the queue records nothing: do it by hand.
+[ ! -e "$STOP" ] || exit 0
+$BIN/needsrl reproduce fig4 --out results/fig4 --no-train --quiet || true
+$BIN/needsrl archive $fig4 --out records/fig4
+for name in occluded_lambda occluded_selfplay; do
+  [ ! -e results/$name/sweep.yaml ] || $BIN/needsrl archive results/$name --out records/$name
+done
+# Once every run is finished, the full pipeline:
 #   needsrl reproduce fig4 --out results/fig4 --workers 2
 #   needsrl reproduce fig3 --out results/fig3 --sweep results/fig4

@@ -303,3 +303,62 @@ def test_reproduce_baselines_quick_writes_the_report_and_resumes(tmp_path, monke
     assert "--env-steps: got 40" in capfd.readouterr().err
     assert main([*args, "--scenario", "occluded"]) == 2  # fig4's option
     assert main(args[:-3] + ["--seeds", "2"]) == 2  # not --quick: another needsrl sweep
+
+
+def test_a_comparison_trained_in_parts_on_two_machines_reports_from_records(
+    tmp_path, monkeypatch, capfd
+):
+    """Part of the runs on one machine (``--only``), their records carried to another
+    (``archive`` / ``restore``), the rest trained there: the report holds the first
+    machine's evaluations and curves, nothing trained or evaluated twice."""
+    from needsrl.experiments import baselines_records
+
+    first, records, second = tmp_path / "first", tmp_path / "records", tmp_path / "second"
+    args = ["reproduce", "baselines", "--quick", "--seeds", "2", "--workers", "1", "--quiet"]
+    assert main([*args, "--out", str(first), "--only", "ippo-*", "needsrl-s0"]) == 0
+    assert "3 of 6 runs finished" in capfd.readouterr().out
+    assert not (first / "baselines.json").exists()  # the report waits for every run
+    assert main(["archive", str(first), "--out", str(records)]) == 0
+    assert (records / "benchmarl" / "ippo-s1" / baselines_records.BENCHMARL_RECORD).is_file()
+    assert not list(records.rglob("*.pt")), "records keep no networks"
+    assert not (records / "needsrl" / "base-s1").exists()  # not trained: nothing to keep
+
+    assert main(["restore", str(records), "--into", str(second)]) == 0
+    trained = []
+    real = baselines.train_benchmarl
+    monkeypatch.setattr(baselines, "train_benchmarl", lambda *a: trained.append(a[0]) or real(*a))
+    assert main([*args, "--out", str(second)]) == 0
+    assert sorted(Path(t).name for t in trained) == ["mappo-s0", "mappo-s1"]
+    assert not (second / "needsrl" / "base-s0" / "checkpoint.pt").exists()  # still a record
+    result = json.loads((second / "baselines.json").read_text())
+    for m, s, folder in [("ippo", 1, "benchmarl/ippo-s1"), ("needsrl", 0, "needsrl/base-s0")]:
+        cached = json.loads((first / folder / baselines_scores.EVAL_FILE).read_text())["record"]
+        assert result["runs"][m][s]["evaluations"] == cached["evaluations"], folder
+    steps, values = baselines_records.benchmarl_curve(first / "benchmarl" / "ippo-s0")
+    restored = baselines_records.benchmarl_curve(second / "benchmarl" / "ippo-s0")
+    np.testing.assert_array_equal(restored[0], steps)
+    np.testing.assert_array_equal(restored[1], values)
+
+    # A record cannot be scored again (no networks), and bad requests are refused by name.
+    capfd.readouterr()
+    assert main([*args, "--out", str(second), "--episodes", "3"]) == 2
+    assert "a run record (no networks)" in capfd.readouterr().err
+    assert main([*args, "--out", str(second), "--only", "dqn-*"]) == 2
+    assert "matches no run of the comparison" in capfd.readouterr().err
+    assert main([*args, "--out", str(second), "--only", "ippo-s0", "--no-train"]) == 2
+    assert main(["reproduce", "fig4", "--out", str(tmp_path / "f"), "--only", "x"]) == 2
+    # A run another process trains (another lane's --only) is left to it, not restarted.
+    from needsrl.training.run_lock import RunLock
+
+    held = RunLock(tmp_path / "held" / "benchmarl" / "ippo-s0")
+    monkeypatch.setattr(baselines, "train_benchmarl", lambda *a: pytest.fail("trained"))
+    try:
+        assert main([*args, "--out", str(tmp_path / "held"), "--only", "ippo-s0"]) == 0
+    finally:
+        held.release()
+    assert "0 of 6 runs finished" in capfd.readouterr().out
+    torn = records / "benchmarl" / "ippo-s0" / baselines_records.BENCHMARL_RECORD
+    torn.write_text('{"format": "needsrl-benchmarl-record-1", "settings": ')
+    capfd.readouterr()
+    assert main(["restore", str(records), "--into", str(tmp_path / "third")]) == 2
+    assert f"{torn}: not a BenchMARL run record" in capfd.readouterr().err

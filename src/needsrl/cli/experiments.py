@@ -38,6 +38,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         )
     if args.figure == "baselines":
         return cmd_baselines(args)
+    if args.only:
+        raise InputError(f"reproduce {args.figure}: got --only; allowed: only with baselines")
     if args.figure == "fig4":
         from needsrl.configs import parse_cli_overrides
         from needsrl.experiments.fig4 import QUICK_ENV_STEPS, run_fig4
@@ -94,21 +96,22 @@ def cmd_baselines(args: argparse.Namespace) -> int:
         "--backend": args.backend != "local",
         "--sweep": args.sweep is not None,
         "--runs": args.runs is not None,
-        "--no-train": args.no_train,
     }
     if any(given.values()):
         others = ", ".join(k for k, v in given.items() if v)
         raise InputError(
             f"reproduce baselines: got {others}, options of fig3 / fig4; allowed: --out, "
-            "--env-steps, --seeds, --workers, --episodes, --quick, --quiet"
+            "--env-steps, --seeds, --workers, --episodes, --quick, --only, --no-train, --quiet"
         )
+    if args.only and args.no_train:
+        raise InputError("reproduce baselines: --only trains runs, --no-train none; not both")
     seeds = len(DEFAULT_SEEDS) if args.seeds is None else args.seeds
     if seeds < 2:
         raise InputError(f"--seeds: got {seeds}; allowed: an integer >= 2 (intervals need 2)")
     default_steps, default_episodes = (
         (QUICK_ENV_STEPS, QUICK_EPISODES) if args.quick else (DEFAULT_ENV_STEPS, 100)
     )
-    run_baselines(
+    result = run_baselines(
         args.out,
         env_steps=args.env_steps or default_steps,
         seeds=tuple(range(seeds)),
@@ -116,7 +119,16 @@ def cmd_baselines(args: argparse.Namespace) -> int:
         episodes=args.episodes or default_episodes,
         quick=args.quick,
         progress=not args.quiet,
+        only=args.only or (),
+        train=not args.no_train,
     )
+    if "missing" in result:
+        done = len(result["finished"])
+        print(
+            f"{args.out}: {done} of {done + len(result['missing'])} runs finished (and "
+            f"evaluated); the report waits for {', '.join(result['missing'])}"
+        )
+        return 0
     print((args.out / "baselines.md").read_text())
     print(f"{args.out}: baselines.md, baselines.json, curves.png")
     return 0
@@ -131,24 +143,33 @@ def cmd_crossplay(args: argparse.Namespace) -> int:
 
 
 def cmd_archive(args: argparse.Namespace) -> int:
+    from needsrl.experiments.baselines_records import archive_comparison, is_comparison
     from needsrl.experiments.records import archive_sweep
 
-    done = archive_sweep(args.sweep, args.out)
+    comparison = is_comparison(args.sweep)  # reproduce baselines' folder, or a sweep's
+    done = (archive_comparison if comparison else archive_sweep)(args.sweep, args.out)
     print(f"{args.out}: records of {len(done['archived'])} finished runs of {args.sweep}")
+    what, then = (
+        ("evaluations", "reproduce baselines")
+        if comparison
+        else ("Fig. 4 caches", "reproduce fig4 --no-train")
+    )
     for name in done["archived"]:
-        print(f"  {name}" + ("  (no Fig. 4 caches yet)" if name in done["uncached"] else ""))
+        print(f"  {name}" + (f"  (no {what} yet)" if name in done["uncached"] else ""))
     if done["uncached"]:
         print(
-            "Runs without Fig. 4's caches cannot be drawn once their checkpoints are gone: "
-            "run `needsrl reproduce fig4 --no-train` on the sweep first, then archive again."
+            f"Runs without {what} cannot be scored once their networks are gone: run "
+            f"`needsrl {then}` on {args.sweep} first, then archive again."
         )
     return 0
 
 
 def cmd_restore(args: argparse.Namespace) -> int:
+    from needsrl.experiments.baselines_records import is_comparison, restore_comparison
     from needsrl.experiments.records import restore_records
 
-    done = restore_records(args.records, args.into)
+    restore = restore_comparison if is_comparison(args.records) else restore_records
+    done = restore(args.records, args.into)
     print(f"{args.into}: {len(done['restored'])} runs restored from {args.records}")
     if done["kept"]:
         print(f"  kept as they were (a run folder is there): {', '.join(done['kept'])}")
@@ -224,7 +245,15 @@ def add_experiment_commands(sub: Any) -> None:
     r.add_argument(
         "--no-train",
         action="store_true",
-        help="fig4: train nothing; draw from the runs (or records) finished so far",
+        help="fig4: train nothing; draw from the runs (or records) finished so far; "
+        "baselines: evaluate the finished runs, report once all are",
+    )
+    r.add_argument(
+        "--only",
+        nargs="+",
+        metavar="PATTERN",
+        help="baselines: train only these runs (shell patterns over METHOD-sSEED, e.g. "
+        "ippo-s0 'needsrl-*')",
     )
     r.add_argument("--quiet", action="store_true", help="no progress bars")
     r.set_defaults(func=cmd_reproduce)
@@ -234,7 +263,11 @@ def add_experiment_commands(sub: Any) -> None:
         help="a sweep's finished runs without their checkpoints (records small enough for "
         "git); copied back into a sweep folder they count as finished",
     )
-    a.add_argument("sweep", type=Path, help="a sweep folder (e.g. results/fig4/runs)")
+    a.add_argument(
+        "sweep",
+        type=Path,
+        help="a sweep folder (e.g. results/fig4/runs) or a `reproduce baselines` folder",
+    )
     a.add_argument("--out", type=Path, required=True, help="folder of the records")
     a.set_defaults(func=cmd_archive)
 
@@ -242,7 +275,12 @@ def add_experiment_commands(sub: Any) -> None:
         "restore", help="copy a sweep's records into a sweep folder, where they count as finished"
     )
     b.add_argument("records", type=Path, help="a folder `needsrl archive` wrote")
-    b.add_argument("--into", type=Path, required=True, help="the sweep folder (made if missing)")
+    b.add_argument(
+        "--into",
+        type=Path,
+        required=True,
+        help="the sweep (or baselines comparison) folder, made if missing",
+    )
     b.set_defaults(func=cmd_restore)
 
     x = sub.add_parser(

@@ -44,6 +44,7 @@ processes, one torch thread each; each run's evaluations are cached in its folde
 from __future__ import annotations
 
 import contextlib
+import fnmatch
 import json
 import shutil
 import signal
@@ -53,7 +54,8 @@ from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
-from needsrl.configs import InputError, apply_overrides, check, to_dict
+from needsrl.configs import InputError, apply_overrides, check, load_yaml, to_dict
+from needsrl.experiments.baselines_records import saved_benchmarl
 from needsrl.experiments.baselines_scores import (
     POLICY_FILE,
     evaluate_benchmarl,
@@ -62,16 +64,18 @@ from needsrl.experiments.baselines_scores import (
 from needsrl.experiments.episodes import one_torch_thread
 from needsrl.experiments.fig4 import QUICK as FIG4_QUICK
 from needsrl.experiments.fig4 import read_curves
+from needsrl.experiments.records import counters, has_network, is_record
 from needsrl.experiments.stoppable_pool import StoppablePool
 from needsrl.experiments.sweep import (
     SweepSpec,
     check_spec_file,
     plan,
     raise_failures,
+    run_status,
     run_sweep,
 )
-from needsrl.training.checkpoint import load_checkpoint
 from needsrl.training.config import TrainConfig
+from needsrl.training.run_lock import LOCK_FILE, RunLock, in_use
 
 METHODS = ("needsrl", "ippo", "mappo")
 """The compared methods: needsrl's trainer, then BenchMARL's algorithms."""
@@ -140,12 +144,11 @@ def benchmarl_finished(folder: Path, settings: dict) -> bool:
     """Whether a BenchMARL run folder holds this run's saved policies. Saved policies of
     other settings are refused by name; of a lower budget, they are trained again from
     scratch (BenchMARL does not resume); of a higher one, refused (see :func:`check_budget`)."""
-    from needsrl.interop.benchmarl_eval import read_policies
-
     path = folder / POLICY_FILE
-    if not path.is_file():
+    run = saved_benchmarl(folder)  # its policies, or its record (baselines_records)
+    if run is None:
         return False
-    saved = read_policies(path)["settings"]
+    saved = run["settings"]
     differ = sorted(k for k in set(saved) | set(settings) if saved.get(k) != settings.get(k))
     if [k for k in differ if k != "env_steps"]:
         changes = "; ".join(f"{k}: {saved.get(k)!r} -> {settings.get(k)!r}" for k in differ)
@@ -186,18 +189,21 @@ def _torchrl_log_to(stream: Any) -> Iterator[None]:
 
 
 def train_benchmarl(folder: str, settings: dict) -> dict[str, Any]:
-    """Train one BenchMARL run from scratch in ``folder`` (removed first) and save its
+    """Train one BenchMARL run from scratch in ``folder`` (emptied first) and save its
     policies there; a pool job. BenchMARL's own output (its progress bar, TorchRL's
-    messages) goes to ``folder/LOG_FILE``, not to the comparison's console."""
+    messages) goes to ``folder/LOG_FILE``, not to the comparison's console. The folder is
+    locked meanwhile (:class:`RunLock`), as needsrl's runs are: a second comparison of the
+    same folder (another lane, ``--only``) leaves it alone."""
     from needsrl.interop.benchmarl_eval import save_policies
     from needsrl.interop.benchmarl_task import make_experiment
 
     path = Path(folder)
-    if path.exists():
-        shutil.rmtree(path)  # an unfinished run: BenchMARL cannot resume it
-    path.mkdir(parents=True)
+    lock = RunLock(path)  # makes the folder; refused while another process trains it
     previous = signal.signal(signal.SIGINT, signal.default_int_handler)  # Ctrl-C stops it
     try:
+        for child in path.iterdir():  # an unfinished run: BenchMARL cannot resume it
+            if child.name != LOCK_FILE:
+                shutil.rmtree(child) if child.is_dir() else child.unlink()
         with (
             open(path / LOG_FILE, "w") as log,
             contextlib.redirect_stdout(log),
@@ -208,16 +214,18 @@ def train_benchmarl(folder: str, settings: dict) -> dict[str, Any]:
             experiment = make_experiment(**settings, folder=path)
             experiment.run()
             seconds = time.time() - start
+        meta = {"train_seconds": seconds, "run_id": uuid.uuid4().hex}
+        save_policies(experiment, path / POLICY_FILE, settings, meta)
     finally:
         signal.signal(signal.SIGINT, previous)
-    meta = {"train_seconds": seconds, "run_id": uuid.uuid4().hex}
-    save_policies(experiment, path / POLICY_FILE, settings, meta)
+        lock.release()
     return {"minutes": seconds / 60}
 
 
-def train_needsrl(spec: dict, folder: str) -> dict[str, Any]:
-    """Train (or resume) the needsrl sweep, its runs one after another; a pool job."""
-    rows = run_sweep(SweepSpec(**spec), folder, workers=1, progress=False)
+def train_needsrl(spec: dict, folder: str, only: Sequence[str] = ()) -> dict[str, Any]:
+    """Train (or resume) the needsrl sweep's runs (those named in ``only``; default: every
+    one), one after another; a pool job."""
+    rows = run_sweep(SweepSpec(**spec), folder, workers=1, progress=False, only=tuple(only))
     return {"finished": sum(r["finished"] for r in rows)}
 
 
@@ -274,6 +282,28 @@ def _check_args(env_steps: int, seeds: Sequence[int], workers: int, episodes: in
         )
 
 
+def run_names(seeds: Sequence[int]) -> dict[tuple[str, int], str]:
+    """Every run's name by ``(method, seed)``: ``METHOD-sSEED`` (``--only`` matches them)."""
+    return {(m, s): f"{m}-s{s}" for m in METHODS for s in seeds}
+
+
+def chosen_runs(names: Sequence[str], only: Sequence[str]) -> set[str]:
+    """The names matching any shell-style pattern of ``only`` (none: every name); a
+    pattern matching nothing is refused, listing the names."""
+    if not only:
+        return set(names)
+    chosen: set[str] = set()
+    for pattern in only:
+        hits = fnmatch.filter(names, pattern)
+        if not hits:
+            raise InputError(
+                f"--only: {pattern!r} matches no run of the comparison; allowed: "
+                f"patterns over {', '.join(names)}"
+            )
+        chosen.update(hits)
+    return chosen
+
+
 def run_baselines(
     out: str | Path,
     env_steps: int = DEFAULT_ENV_STEPS,
@@ -282,10 +312,18 @@ def run_baselines(
     episodes: int = 100,
     quick: bool = False,
     progress: bool = True,
+    only: Sequence[str] = (),
+    train: bool = True,
 ) -> dict[str, Any]:
-    """Train every (method, seed) run not finished under ``out``, evaluate them, and write
-    ``baselines.md``, ``baselines.json`` and ``curves.png`` there; returns the JSON's numbers."""
-    from needsrl.experiments.baselines_report import benchmarl_curve, write_report
+    """Train every (method, seed) run not finished under ``out`` (or only those named by a
+    pattern of ``only``; none if not ``train``), evaluate the finished ones, and once every
+    run has finished write ``baselines.md``, ``baselines.json`` and ``curves.png`` there.
+
+    Returns the JSON's numbers, or while runs are missing ``{"finished": names, "missing":
+    names}``: so a comparison can be trained a few runs at a time (on several machines or
+    sessions, its finished runs kept by ``needsrl archive``, :mod:`baselines_records`)."""
+    from needsrl.experiments.baselines_records import benchmarl_curve
+    from needsrl.experiments.baselines_report import write_report
 
     _check_args(env_steps, seeds, workers, episodes)
     seeds = tuple(seeds)
@@ -296,29 +334,53 @@ def run_baselines(
     needsrl_runs = {r.seed: out / "needsrl" / r.name for r in plan(spec)}
     check_spec_file(out / "needsrl", spec)  # before any run trains, as every refusal here
     for run in needsrl_runs.values():  # what each run trained to, not what was asked of it
-        if (run / "checkpoint.pt").is_file():
-            ckpt = load_checkpoint(run / "checkpoint.pt")
+        if has_network(run) or is_record(run):
+            budget = load_yaml(TrainConfig, run / "config.yaml").total_env_steps
             # Its budget, or less if it stopped short; not the last update's overshoot.
-            trained = min(ckpt["counters"]["env_steps"], ckpt["config"]["total_env_steps"])
-            check_budget(run, trained, env_steps)
+            check_budget(run, min(counters(run)["env_steps"], budget), env_steps)
     settings = {
         (m, s): benchmarl_settings(m, s, env_steps, quick) for m in BENCHMARL_METHODS for s in seeds
     }
     folders = {(m, s): out / "benchmarl" / f"{m}-s{s}" for m, s in settings}
-    jobs: list[Job] = [
-        ("needsrl (every seed)", train_needsrl, (to_dict(spec), str(out / "needsrl")))
-    ]
+    names = run_names(seeds)
+    chosen = chosen_runs(list(names.values()), only) if train else set()
+    sweep_runs = {r.seed: r for r in plan(spec)}
+    needsrl_chosen = [sweep_runs[s].name for s in seeds if names["needsrl", s] in chosen]
+    jobs: list[Job] = []
+    if needsrl_chosen:
+        args = (to_dict(spec), str(out / "needsrl"), needsrl_chosen)
+        jobs.append(("needsrl (every seed)" if not only else "needsrl", train_needsrl, args))
+    held = [names[k] for k in settings if names[k] in chosen and in_use(folders[k])]
+    if held and progress:
+        print(f"baselines: {', '.join(held)}: trained by another process, left to it")
     jobs += [
         (f"{m} seed {s}", train_benchmarl, (str(folders[m, s]), settings[m, s]))
         for m, s in settings
-        if not benchmarl_finished(folders[m, s], settings[m, s])
+        if names[m, s] in chosen
+        and names[m, s] not in held
+        and not benchmarl_finished(folders[m, s], settings[m, s])
     ]
     run_jobs(jobs, workers, progress)
+    finished = {(m, s) for m, s in settings if benchmarl_finished(folders[m, s], settings[m, s])}
+    finished |= {
+        ("needsrl", s) for s, r in sweep_runs.items() if run_status(needsrl_runs[s], r.config)[1]
+    }
     evals: list[Job] = [
-        (f"needsrl {s}", evaluate_needsrl, (str(r), episodes)) for s, r in needsrl_runs.items()
+        (f"needsrl {s}", evaluate_needsrl, (str(r), episodes))
+        for s, r in needsrl_runs.items()
+        if ("needsrl", s) in finished
     ]
-    evals += [(f"{m} {s}", evaluate_benchmarl, (str(folders[m, s]), episodes)) for m, s in folders]
-    records = run_jobs(evals, workers, progress=False)
+    evals += [
+        (f"{m} {s}", evaluate_benchmarl, (str(folders[m, s]), episodes))
+        for m, s in folders
+        if (m, s) in finished
+    ]
+    records = run_jobs(evals, workers, progress=False)  # cached in each run's folder
+    if len(finished) < len(names):
+        return {
+            "finished": sorted(names[k] for k in finished),
+            "missing": sorted(names[k] for k in set(names) - finished),
+        }
     runs = {m: [records[f"{m} {s}"] for s in seeds] for m in METHODS}
     curves = {
         "needsrl": [
@@ -327,8 +389,8 @@ def run_baselines(
         ]
     }
     curves.update({m: [benchmarl_curve(folders[m, s]) for s in seeds] for m in BENCHMARL_METHODS})
-    names = {"needsrl": [str(r) for r in needsrl_runs.values()]}
-    names.update({m: [str(folders[m, s]) for s in seeds] for m in BENCHMARL_METHODS})
+    paths = {"needsrl": [str(r) for r in needsrl_runs.values()]}
+    paths.update({m: [str(folders[m, s]) for s in seeds] for m in BENCHMARL_METHODS})
     setting = {
         "env_steps": env_steps,
         "seeds": list(seeds),
@@ -341,4 +403,4 @@ def run_baselines(
             if k not in ("algorithm", "seed")
         },
     }
-    return write_report(out, setting, runs, names, curves)
+    return write_report(out, setting, runs, paths, curves)

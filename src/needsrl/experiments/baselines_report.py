@@ -26,14 +26,6 @@ METRICS = ("success_rate", "tracked_fraction", "team_return")
 Curve = tuple[np.ndarray, np.ndarray]
 
 
-def benchmarl_curve(folder: Path) -> Curve:
-    """A BenchMARL run's team return per episode against env-steps (its CSV logs)."""
-    from needsrl.interop.benchmarl_task import read_curve
-
-    steps, values = read_curve(folder)
-    return steps.astype(np.float64), values
-
-
 def _stat(values: list[float], bounds: tuple[float, float] | None = None) -> dict[str, Any]:
     mean, low, high = t_interval(values, bounds=bounds)
     return {"mean": mean, "low": low, "high": high, "seeds": values}

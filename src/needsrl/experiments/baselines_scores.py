@@ -9,10 +9,12 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from needsrl.configs import cached_json
+from needsrl.configs import InputError, cached_json
 from needsrl.env.vector import VectorTrackingEnv
 from needsrl.experiments.episodes import JointActor, ScriptedTeam, play_episodes
-from needsrl.experiments.evaluate import EVAL_SEED, evaluate_run, load_run
+from needsrl.experiments.evaluate import EVAL_SEED, evaluate_run
+from needsrl.experiments.records import counters as run_counters
+from needsrl.experiments.records import has_network
 from needsrl.world.config import TARGET
 
 TARGETS = ("evasive", "to_destination", "random_walk", "hide")
@@ -33,8 +35,20 @@ def _scores(summary: dict[str, Any]) -> dict[str, float]:
     return out
 
 
-def _cached(folder: Path, key: dict, compute: Callable[[], dict]) -> dict[str, Any]:
-    return cached_json(folder / EVAL_FILE, key, compute, "record")
+def _cached(
+    folder: Path, key: dict, compute: Callable[[], dict], has_network: bool
+) -> dict[str, Any]:
+    def compute_or_refuse() -> dict[str, Any]:
+        if not has_network:
+            raise InputError(
+                f"{folder}: a run record (no networks) whose {EVAL_FILE} holds no "
+                f"evaluation of this kind ({key['episodes']} episodes per opponent, "
+                f"{key['targets']} and {key['team']}); evaluate where the run was trained, "
+                "or train it again"
+            )
+        return compute()
+
+    return cached_json(folder / EVAL_FILE, key, compute_or_refuse, "record")
 
 
 def _eval_key(episodes: int, run: str) -> dict[str, Any]:
@@ -50,7 +64,7 @@ def _eval_key(episodes: int, run: str) -> dict[str, Any]:
 def evaluate_needsrl(run: str, episodes: int) -> dict[str, Any]:
     """A needsrl run's final team against :data:`TARGETS`, its target against :data:`TEAM`."""
     folder = Path(run)
-    counters = load_run(folder)[1]["counters"]
+    counters = run_counters(folder)  # from its checkpoint, or from its record
 
     def compute() -> dict[str, Any]:
         n = min(EVAL_ENVS, episodes)
@@ -63,21 +77,19 @@ def evaluate_needsrl(run: str, episodes: int) -> dict[str, Any]:
         }
 
     key = _eval_key(episodes, f"{counters['env_steps']}@{counters['update']}")
-    return _cached(folder, key, compute)
+    return _cached(folder, key, compute, has_network(folder))
 
 
 def evaluate_benchmarl(folder: str, episodes: int) -> dict[str, Any]:
     """A BenchMARL run's saved team against :data:`TARGETS`, its target against :data:`TEAM`."""
-    from needsrl.interop.benchmarl_eval import (
-        TARGET_GROUP,
-        BenchmarlActor,
-        load_experiment,
-        read_policies,
-    )
+    from needsrl.experiments.baselines_records import saved_benchmarl
+    from needsrl.interop.benchmarl_eval import TARGET_GROUP, BenchmarlActor, load_experiment
     from needsrl.interop.benchmarl_task import TEAM_GROUPS, env_config
 
     path = Path(folder)
-    saved = read_policies(path / POLICY_FILE)
+    saved = saved_benchmarl(path)  # its policies, or its record
+    if saved is None:
+        raise InputError(f"{path}: no {POLICY_FILE} and no run record; the run has not finished")
 
     def compute() -> dict[str, Any]:
         experiment = load_experiment(path / POLICY_FILE)
@@ -99,4 +111,5 @@ def evaluate_benchmarl(folder: str, episodes: int) -> dict[str, Any]:
             "train_minutes": saved["meta"]["train_seconds"] / 60,
         }
 
-    return _cached(path, _eval_key(episodes, saved["meta"]["run_id"]), compute)
+    key = _eval_key(episodes, saved["meta"]["run_id"])
+    return _cached(path, key, compute, (path / POLICY_FILE).is_file())

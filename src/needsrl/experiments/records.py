@@ -10,7 +10,8 @@ networks:
 - ``metrics.jsonl.gz``: the metrics log, gzipped, every value to 6 significant digits and
   without the machine's timings (``perf/*``): a third of the exact log's gzipped size, and
   nothing a figure reads changes beyond its 6th digit;
-- the experiments' per-run caches (``CACHES``: Fig. 4's evaluations and its 4b frame).
+- the experiments' per-run caches (``CACHES``: Fig. 4's evaluations and its 4b frame, the
+  baselines comparison's evaluations).
 
 ``needsrl archive SWEEP --out DIR`` writes one per finished run of a sweep folder, beside
 the sweep's spec; ``needsrl restore DIR --into SWEEP`` copies them into a sweep folder on
@@ -32,8 +33,10 @@ from needsrl.configs import InputError, load_yaml, to_dict, write_atomic
 
 RECORD_FILE = "record.json"
 METRICS_GZ = "metrics.jsonl.gz"
-CACHES = ("fig4_eval.json", "fig4b_frame.npz")
-"""The per-run caches of the experiments that a record keeps."""
+FIG4_CACHES = ("fig4_eval.json", "fig4b_frame.npz")
+CACHES = (*FIG4_CACHES, "baselines_eval.json")
+"""The per-run caches of the experiments that a record keeps (Fig. 4's evaluations and 4b
+frame; the baselines comparison's evaluations, ``baselines_scores.EVAL_FILE``)."""
 RECORD_FORMAT = 1
 """The layout of a record: records hold no networks, so a new needsrl version reads an old
 record while this stays the same (a checkpoint, by contrast, is tied to its version)."""
@@ -176,7 +179,7 @@ def archive_sweep(sweep: str | Path, dest: str | Path) -> dict[str, list[str]]:
     """A record of every finished run of the sweep folder ``sweep`` in ``dest``, with the
     sweep's spec; returns ``{"archived": names, "uncached": names}``, the second the runs
     of a Fig. 4 sweep (its grid varies the needs mode) whose records lack a cache of
-    ``CACHES``; other sweeps have no such caches to lack (left out: runs not finished)."""
+    ``FIG4_CACHES``; other sweeps have no such caches to lack (left out: runs not finished)."""
     from needsrl.experiments.fig4 import GRID_FIELD
     from needsrl.experiments.sweep import (
         SPEC_FILE,
@@ -201,7 +204,7 @@ def archive_sweep(sweep: str | Path, dest: str | Path) -> dict[str, list[str]]:
     uncached = [
         r.name
         for r in done
-        if GRID_FIELD in spec.grid and not all((dest / r.name / c).exists() for c in CACHES)
+        if GRID_FIELD in spec.grid and not all((dest / r.name / c).exists() for c in FIG4_CACHES)
     ]
     return {"archived": [r.name for r in done], "uncached": uncached}
 

@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
 # The long runs behind issues 9, 10 and 11; each step resumes where it stopped.
 # Start it detached so that Ctrl-C reaches its process group:
-#   LAST_START=$(date -d '+120 min' +%s) setsid nohup scripts/queue.sh > queue.log 2>&1 &
-# LAST_START (epoch seconds, optional): no lane starts a run after it. Run folders do not
+#   END=$(date -d '+150 min' +%s) setsid nohup scripts/queue.sh > queue.log 2>&1 &
+# END (epoch seconds, optional): every run must be finished by then; a lane starts no run
+# whose estimated time (each step's minutes, below) would end after it. Run folders do not
 # outlive a session on this machine, so a run that cannot finish before the session ends
-# is lost; set it to the session's end minus one run's time.
+# is lost; set END to the session's end minus the time to archive, test and commit.
 # Stop it: touch results/queue.stop; kill -INT -- -PGID. A lane runs in the background,
 # where SIGINT is ignored, so only its running sweep stops on the signal (saving its run,
 # exit 0); the stop file keeps the lane from starting its next run.
@@ -16,9 +17,9 @@ rm -f "$STOP"
 fig4=results/fig4/runs
 # The runs finished in earlier sessions come back from their records (committed in
 # records/NAME), as finished runs.
-for name in fig4 occluded_lambda occluded_selfplay; do
+for name in fig4 occluded_lambda occluded_selfplay baselines; do
   into=results/$name; [ "$name" != fig4 ] || into=$fig4
-  [ ! -e records/$name/sweep.yaml ] || $BIN/needsrl restore records/$name --into $into
+  [ ! -d records/$name ] || $BIN/needsrl restore records/$name --into $into
 done
 # Fig. 4's spec, as `reproduce fig4` writes it, so that the lanes can take its runs in an
 # order of their own before the pipeline itself runs.
@@ -28,10 +29,19 @@ from pathlib import Path; Path('$fig4').mkdir(parents=True, exist_ok=True)
 p = Path('$fig4/sweep.yaml'); p.exists() or save_yaml(fig4_spec(2_000_000, 5), p)"
 # One run per step (a sweep of one name): a finished run, or one that the other lane holds
 # (each run's folder is locked while it trains), returns at once.
-run() {  # SPEC OUT RUN_NAME
-  [ ! -e "$STOP" ] || exit 0
-  [ -z "${LAST_START:-}" ] || [ "$(date +%s)" -lt "$LAST_START" ] || exit 0
-  $BIN/needsrl sweep "$1" --out "$2" --workers 1 --quiet --only "$3"
+fits() {  # MINUTES: whether a run of about that long still ends before END
+  [ ! -e "$STOP" ] && { [ -z "${END:-}" ] || [ $(($(date +%s) + $1 * 60)) -lt "$END" ]; }
+}
+run() {  # MINUTES SPEC OUT RUN_NAME
+  fits "$1" || return 0
+  $BIN/needsrl sweep "$2" --out "$3" --workers 1 --quiet --only "$4"
+}
+# A run of issue 11's comparison (`reproduce baselines`, its default budget: 300k
+# env-steps); a run the other lane trains is left to it. BenchMARL's runs take about 85
+# minutes a lane (60 env-steps/s), needsrl's about 8.
+baseline() {  # MINUTES RUN_NAME
+  fits "$1" || return 0
+  $BIN/needsrl reproduce baselines --out results/baselines --workers 1 --quiet --only "$2"
 }
 # The order is what a session can finish. Issue 9 first: the occluded scenario at GAE
 # lambda 0.5 (three runs; scored with `needsrl bench contest` while their checkpoints
@@ -39,18 +49,20 @@ run() {  # SPEC OUT RUN_NAME
 # the same pace (All-Needs' five seeds, Fig. 3's source, are finished). Then issue 9's
 # self-play where a target can hide (about an hour a run in occluded).
 lane() {
-  for s in 0 1 2; do run specs/occluded_lambda.yaml results/occluded_lambda "base-s$s"; done
+  for s in 0 1 2; do run 50 specs/occluded_lambda.yaml results/occluded_lambda "base-s$s"; done
   for s in 0 1 2 3 4; do
-    for v in all own others none; do run $fig4/sweep.yaml $fig4 "needs_mode=$v-s$s"; done
+    for v in all own others none; do run 45 $fig4/sweep.yaml $fig4 "needs_mode=$v-s$s"; done
   done
-  for s in 0 1 2; do run specs/occluded_selfplay.yaml results/occluded_selfplay "base-s$s"; done
+  for s in 0 1 2; do baseline 8 "needsrl-s$s"; done
+  for s in 0 1 2; do for m in ippo mappo; do baseline 85 "$m-s$s"; done; done
+  for s in 0 1 2; do run 60 specs/occluded_selfplay.yaml results/occluded_selfplay "base-s$s"; done
 }
 lane &
 lane1=$!
 sleep 120  # by then lane 1 holds its run: this lane takes the next one
 lane
 wait $lane1
-# The lanes are done (or LAST_START passed): record what finished, so that committing
+# The lanes are done (or END is near): record what finished, so that committing
 # records/ is all that is left before the session ends. Fig. 4's evaluations are cached
 # first (`--no-train`; it refuses to draw while a variant has no finished run, which is
 # no failure here). Stopped by the stop file, the queue records nothing: do it by hand.
@@ -60,6 +72,10 @@ $BIN/needsrl archive $fig4 --out records/fig4
 for name in occluded_lambda occluded_selfplay; do
   [ ! -e results/$name/sweep.yaml ] || $BIN/needsrl archive results/$name --out records/$name
 done
+if [ -d results/baselines ]; then  # evaluates the finished runs; the report once all are in
+  $BIN/needsrl reproduce baselines --out results/baselines --no-train --quiet
+  $BIN/needsrl archive results/baselines --out records/baselines
+fi
 # Once every run is finished, the full pipeline:
 #   needsrl reproduce fig4 --out results/fig4 --workers 2
 #   needsrl reproduce fig3 --out results/fig3 --sweep results/fig4

@@ -19,7 +19,8 @@ fig4=results/fig4/runs
 # records/NAME), as finished runs.
 for name in fig4 occluded_lambda occluded_selfplay baselines; do
   into=results/$name; [ "$name" != fig4 ] || into=$fig4
-  [ ! -d records/$name ] || $BIN/needsrl restore records/$name --into $into
+  [ ! -e records/$name/sweep.yaml ] && [ ! -e records/$name/needsrl/sweep.yaml ] &&
+    [ ! -d records/$name/benchmarl ] || $BIN/needsrl restore records/$name --into $into
 done
 # Fig. 4's spec, as `reproduce fig4` writes it, so that the lanes can take its runs in an
 # order of their own before the pipeline itself runs.
@@ -73,7 +74,7 @@ for name in occluded_lambda occluded_selfplay; do
   [ ! -e results/$name/sweep.yaml ] || $BIN/needsrl archive results/$name --out records/$name
 done
 if [ -d results/baselines ]; then  # evaluates the finished runs; the report once all are in
-  $BIN/needsrl reproduce baselines --out results/baselines --no-train --quiet
+  $BIN/needsrl reproduce baselines --out results/baselines --no-train --quiet || true
   $BIN/needsrl archive results/baselines --out records/baselines
 fi
 # Once every run is finished, the full pipeline:

@@ -18,7 +18,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from needsrl.cli.main import main
 from needsrl.configs import InputError, check
 from needsrl.env.vector import VectorTrackingEnv
-from needsrl.experiments import baselines, baselines_scores
+from needsrl.experiments import baselines, baselines_benchmarl, baselines_scores
 from needsrl.experiments.episodes import play_episodes
 from needsrl.interop.benchmarl_eval import (
     BenchmarlActor,
@@ -184,16 +184,16 @@ def test_bad_saved_policies_and_groups_are_refused_by_name(trained, tmp_path):
     saved = {**settings, "n_envs": 2}
     folder = tmp_path / "run"
     folder.mkdir()
-    save_policies(exp, folder / baselines.POLICY_FILE, {**saved, "env": SETTINGS["env"]})
+    save_policies(exp, folder / baselines_scores.POLICY_FILE, {**saved, "env": SETTINGS["env"]})
     with pytest.raises(InputError, match="trained with other settings \\(env: .*; n_envs: 2 -> 32"):
-        baselines.benchmarl_finished(folder, settings)
-    save_policies(exp, folder / baselines.POLICY_FILE, {**settings, "env_steps": 10})
-    assert not baselines.benchmarl_finished(folder, settings)
-    save_policies(exp, folder / baselines.POLICY_FILE, {**settings, "env_steps": 10**9})
+        baselines_benchmarl.benchmarl_finished(folder, settings)
+    save_policies(exp, folder / baselines_scores.POLICY_FILE, {**settings, "env_steps": 10})
+    assert not baselines_benchmarl.benchmarl_finished(folder, settings)
+    save_policies(exp, folder / baselines_scores.POLICY_FILE, {**settings, "env_steps": 10**9})
     with pytest.raises(InputError, match="--env-steps: got .* trained to 1,000,000,000"):
-        baselines.benchmarl_finished(folder, settings)
-    save_policies(exp, folder / baselines.POLICY_FILE, settings)
-    assert baselines.benchmarl_finished(folder, settings)
+        baselines_benchmarl.benchmarl_finished(folder, settings)
+    save_policies(exp, folder / baselines_scores.POLICY_FILE, settings)
+    assert baselines_benchmarl.benchmarl_finished(folder, settings)
 
 
 @pytest.mark.parametrize(
@@ -255,7 +255,7 @@ def test_reproduce_baselines_quick_writes_the_report_and_resumes(tmp_path, monke
     args = ["reproduce", "baselines", "--out", str(out), "--quick", "--seeds", "2"]
     assert main([*args, "--workers", "1", "--quiet"]) == 0
     console = capfd.readouterr()
-    log = (out / "benchmarl" / "ippo-s0" / baselines.LOG_FILE).read_text()
+    log = (out / "benchmarl" / "ippo-s0" / baselines_benchmarl.LOG_FILE).read_text()
     for mark in ("it/s", "[torchrl]"):  # BenchMARL's progress bar, TorchRL's logger
         assert mark in log and mark not in console.out + console.err, mark
     for name in ("baselines.md", "baselines.json", "curves.png"):
@@ -292,7 +292,7 @@ def test_reproduce_baselines_quick_writes_the_report_and_resumes(tmp_path, monke
     trainings = []
     real = baselines.train_benchmarl
     monkeypatch.setattr(baselines, "train_benchmarl", lambda *a: trainings.append(a[0]) or real(*a))
-    (out / "benchmarl" / "ippo-s1" / baselines.POLICY_FILE).unlink()
+    (out / "benchmarl" / "ippo-s1" / baselines_scores.POLICY_FILE).unlink()
     (out / "benchmarl" / "ippo-s1" / "stale").write_text("")
     assert main([*args, "--workers", "1", "--quiet"]) == 0
     assert trainings == [str(out / "benchmarl" / "ippo-s1")]
@@ -315,15 +315,24 @@ def test_a_comparison_trained_in_parts_on_two_machines_reports_from_records(
 
     first, records, second = tmp_path / "first", tmp_path / "records", tmp_path / "second"
     args = ["reproduce", "baselines", "--quick", "--seeds", "2", "--workers", "1", "--quiet"]
-    assert main([*args, "--out", str(first), "--only", "ippo-*", "needsrl-s0"]) == 0
-    assert "3 of 6 runs finished" in capfd.readouterr().out
+    only = ["--only", "ippo-*", "needsrl-s0", "mappo-s0"]
+    assert main([*args, "--out", str(first), *only]) == 0
+    assert "4 of 6 runs finished" in capfd.readouterr().out
     assert not (first / "baselines.json").exists()  # the report waits for every run
+    # Stopped between training and scoring: a record of it could never be scored.
+    (first / "benchmarl" / "mappo-s0" / baselines_scores.EVAL_FILE).unlink()
     assert main(["archive", str(first), "--out", str(records)]) == 0
+    assert "left out, no evaluations yet: benchmarl/mappo-s0" in capfd.readouterr().out
     assert (records / "benchmarl" / "ippo-s1" / baselines_records.BENCHMARL_RECORD).is_file()
+    assert not (records / "benchmarl" / "mappo-s0").exists()
     assert not list(records.rglob("*.pt")), "records keep no networks"
     assert not (records / "needsrl" / "base-s1").exists()  # not trained: nothing to keep
 
+    # The second machine holds an unfinished BenchMARL run: it cannot resume, the record wins.
+    (second / "benchmarl" / "ippo-s0").mkdir(parents=True)
+    (second / "benchmarl" / "ippo-s0" / "stale").write_text("")
     assert main(["restore", str(records), "--into", str(second)]) == 0
+    assert not (second / "benchmarl" / "ippo-s0" / "stale").exists()
     trained = []
     real = baselines.train_benchmarl
     monkeypatch.setattr(baselines, "train_benchmarl", lambda *a: trained.append(a[0]) or real(*a))
@@ -362,3 +371,23 @@ def test_a_comparison_trained_in_parts_on_two_machines_reports_from_records(
     capfd.readouterr()
     assert main(["restore", str(records), "--into", str(tmp_path / "third")]) == 2
     assert f"{torn}: not a BenchMARL run record" in capfd.readouterr().err
+
+
+def test_a_benchmarl_run_finished_or_held_elsewhere_is_left_as_it_is(trained, tmp_path):
+    """A job planned before another process finished (or while it trains) the same run
+    neither empties nor trains it."""
+    from needsrl.training.run_lock import RunLock
+
+    folder = tmp_path / "ippo-s0"
+    folder.mkdir()
+    (folder / baselines_scores.POLICY_FILE).write_bytes(trained[1].read_bytes())
+    before = (folder / baselines_scores.POLICY_FILE).read_bytes()
+    assert baselines_benchmarl.train_benchmarl(str(folder), SETTINGS) == {"elsewhere": True}
+    assert (folder / baselines_scores.POLICY_FILE).read_bytes() == before
+    held, lock = tmp_path / "held", RunLock(tmp_path / "held")
+    (held / "partial").write_text("")
+    try:
+        assert baselines_benchmarl.train_benchmarl(str(held), SETTINGS) == {"elsewhere": True}
+    finally:
+        lock.release()
+    assert (held / "partial").exists()

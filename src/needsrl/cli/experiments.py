@@ -123,11 +123,11 @@ def cmd_baselines(args: argparse.Namespace) -> int:
         train=not args.no_train,
     )
     if "missing" in result:
-        done = len(result["finished"])
-        print(
-            f"{args.out}: {done} of {done + len(result['missing'])} runs finished (and "
-            f"evaluated); the report waits for {', '.join(result['missing'])}"
-        )
+        done, missing = len(result["finished"]), result["missing"]
+        wait = f"the report waits for {', '.join(missing)}" if missing else "every run is in"
+        print(f"{args.out}: {done} of {done + len(missing)} runs finished; {wait}")
+        if not missing:
+            print("The report: the same command with --no-train instead of --only.")
         return 0
     print((args.out / "baselines.md").read_text())
     print(f"{args.out}: baselines.md, baselines.json, curves.png")
@@ -150,12 +150,14 @@ def cmd_archive(args: argparse.Namespace) -> int:
     done = (archive_comparison if comparison else archive_sweep)(args.sweep, args.out)
     print(f"{args.out}: records of {len(done['archived'])} finished runs of {args.sweep}")
     what, then = (
-        ("evaluations", "reproduce baselines")
+        ("evaluations", "reproduce baselines --out ... --no-train")
         if comparison
-        else ("Fig. 4 caches", "reproduce fig4 --no-train")
+        else ("Fig. 4 caches", "reproduce fig4 --out ... --no-train")
     )
     for name in done["archived"]:
         print(f"  {name}" + (f"  (no {what} yet)" if name in done["uncached"] else ""))
+    if comparison and done["uncached"]:
+        print(f"  left out, no {what} yet: {', '.join(done['uncached'])}")
     if done["uncached"]:
         print(
             f"Runs without {what} cannot be scored once their networks are gone: run "

@@ -35,29 +35,30 @@ Design (the comparison's rules; ``baselines.md`` repeats them):
 Resuming: the needsrl runs are a sweep (``OUT/needsrl``, :func:`run_sweep`: finished runs
 are skipped, interrupted ones resume exactly from their checkpoints). A BenchMARL run
 (``OUT/benchmarl/<method>-s<seed>``) is finished once its policies are saved
-(``policies.pt``); an unfinished one restarts from scratch (its folder is removed first:
-BenchMARL's own resume is not used). Runs train side by side on ``workers`` spawned
+(``policies.pt``); an unfinished one restarts from scratch (its folder is emptied first:
+BenchMARL's own resume is not used; :mod:`baselines_benchmarl`). A run's record
+(:mod:`baselines_records`) counts as finished too, and is scored from its cached
+evaluations. ``only`` trains some runs (``METHOD-sSEED`` patterns), so that a comparison
+can be trained in parts. Runs train side by side on ``workers`` spawned
 processes, one torch thread each; each run's evaluations are cached in its folder
 (``baselines_eval.json``) while the run and the episode count stay the same.
 """
 
 from __future__ import annotations
 
-import contextlib
 import fnmatch
 import json
-import shutil
-import signal
-import time
-import uuid
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
 from needsrl.configs import InputError, apply_overrides, check, load_yaml, to_dict
-from needsrl.experiments.baselines_records import saved_benchmarl
+from needsrl.experiments.baselines_benchmarl import (
+    benchmarl_finished,
+    check_budget,
+    train_benchmarl,
+)
 from needsrl.experiments.baselines_scores import (
-    POLICY_FILE,
     evaluate_benchmarl,
     evaluate_needsrl,
 )
@@ -75,7 +76,7 @@ from needsrl.experiments.sweep import (
     run_sweep,
 )
 from needsrl.training.config import TrainConfig
-from needsrl.training.run_lock import LOCK_FILE, RunLock, in_use
+from needsrl.training.run_lock import in_use
 
 METHODS = ("needsrl", "ippo", "mappo")
 """The compared methods: needsrl's trainer, then BenchMARL's algorithms."""
@@ -112,8 +113,6 @@ QUICK_BATCH = benchmarl_batch(apply_overrides(TrainConfig(), QUICK_NEEDSRL))
 QUICK_ENV_STEPS = 2 * 20 * 2
 """``--quick``'s env-steps per run: two updates of every method."""
 QUICK_EPISODES = 2
-LOG_FILE = "benchmarl.log"
-"""A BenchMARL run's own console output (its progress bar, TorchRL's messages), kept in its folder."""
 Job = tuple[str, Callable[..., Any], tuple]
 """``(label, function, arguments)``: a training or evaluation job of the pool."""
 
@@ -138,88 +137,6 @@ def benchmarl_settings(method: str, seed: int, env_steps: int, quick: bool = Fal
         "model": "mlp",
         **json.loads(json.dumps(batch)),
     }
-
-
-def benchmarl_finished(folder: Path, settings: dict) -> bool:
-    """Whether a BenchMARL run folder holds this run's saved policies. Saved policies of
-    other settings are refused by name; of a lower budget, they are trained again from
-    scratch (BenchMARL does not resume); of a higher one, refused (see :func:`check_budget`)."""
-    path = folder / POLICY_FILE
-    run = saved_benchmarl(folder)  # its policies, or its record (baselines_records)
-    if run is None:
-        return False
-    saved = run["settings"]
-    differ = sorted(k for k in set(saved) | set(settings) if saved.get(k) != settings.get(k))
-    if [k for k in differ if k != "env_steps"]:
-        changes = "; ".join(f"{k}: {saved.get(k)!r} -> {settings.get(k)!r}" for k in differ)
-        raise InputError(
-            f"{path}: trained with other settings ({changes}); use a new --out for another "
-            "comparison"
-        )
-    check_budget(path, saved["env_steps"], settings["env_steps"])
-    return not differ
-
-
-def check_budget(path: Path, trained: int, requested: int) -> None:
-    """Refuse a budget below the one ``path`` was trained to: needsrl's finished runs would
-    count as done past it while BenchMARL's trained again, and the comparison would set
-    unequal budgets side by side."""
-    if requested < trained:
-        raise InputError(
-            f"--env-steps: got {requested:,}; {path} was trained to {trained:,}, and a "
-            "comparison may only raise its budget: use a new --out for a lower one"
-        )
-
-
-@contextlib.contextmanager
-def _torchrl_log_to(stream: Any) -> Iterator[None]:
-    """TorchRL's logger writes to ``stream`` meanwhile: its handler holds the ``sys.stdout``
-    of TorchRL's import, which ``redirect_stdout`` does not reach."""
-    import logging
-
-    handlers = [h for h in logging.getLogger("torchrl").handlers if hasattr(h, "setStream")]
-    previous = [h.stream for h in handlers]
-    for h in handlers:
-        h.setStream(stream)
-    try:
-        yield
-    finally:
-        for h, old in zip(handlers, previous, strict=True):
-            h.setStream(old)
-
-
-def train_benchmarl(folder: str, settings: dict) -> dict[str, Any]:
-    """Train one BenchMARL run from scratch in ``folder`` (emptied first) and save its
-    policies there; a pool job. BenchMARL's own output (its progress bar, TorchRL's
-    messages) goes to ``folder/LOG_FILE``, not to the comparison's console. The folder is
-    locked meanwhile (:class:`RunLock`), as needsrl's runs are: a second comparison of the
-    same folder (another lane, ``--only``) leaves it alone."""
-    from needsrl.interop.benchmarl_eval import save_policies
-    from needsrl.interop.benchmarl_task import make_experiment
-
-    path = Path(folder)
-    lock = RunLock(path)  # makes the folder; refused while another process trains it
-    previous = signal.signal(signal.SIGINT, signal.default_int_handler)  # Ctrl-C stops it
-    try:
-        for child in path.iterdir():  # an unfinished run: BenchMARL cannot resume it
-            if child.name != LOCK_FILE:
-                shutil.rmtree(child) if child.is_dir() else child.unlink()
-        with (
-            open(path / LOG_FILE, "w") as log,
-            contextlib.redirect_stdout(log),
-            contextlib.redirect_stderr(log),
-            _torchrl_log_to(log),
-        ):
-            start = time.time()
-            experiment = make_experiment(**settings, folder=path)
-            experiment.run()
-            seconds = time.time() - start
-        meta = {"train_seconds": seconds, "run_id": uuid.uuid4().hex}
-        save_policies(experiment, path / POLICY_FILE, settings, meta)
-    finally:
-        signal.signal(signal.SIGINT, previous)
-        lock.release()
-    return {"minutes": seconds / 60}
 
 
 def train_needsrl(spec: dict, folder: str, only: Sequence[str] = ()) -> dict[str, Any]:
@@ -319,9 +236,11 @@ def run_baselines(
     pattern of ``only``; none if not ``train``), evaluate the finished ones, and once every
     run has finished write ``baselines.md``, ``baselines.json`` and ``curves.png`` there.
 
-    Returns the JSON's numbers, or while runs are missing ``{"finished": names, "missing":
-    names}``: so a comparison can be trained a few runs at a time (on several machines or
-    sessions, its finished runs kept by ``needsrl archive``, :mod:`baselines_records`)."""
+    Returns the JSON's numbers; with ``only``, or while runs are missing, ``{"finished":
+    names, "missing": names}`` instead (and with ``only`` only the chosen runs are
+    evaluated): so a comparison can be trained a few runs at a time, on several machines
+    or sessions (its finished runs kept by ``needsrl archive``, :mod:`baselines_records`),
+    and reported by a last call without ``only``."""
     from needsrl.experiments.baselines_records import benchmarl_curve
     from needsrl.experiments.baselines_report import write_report
 
@@ -333,18 +252,19 @@ def run_baselines(
     spec = needsrl_spec(env_steps, seeds, quick)
     needsrl_runs = {r.seed: out / "needsrl" / r.name for r in plan(spec)}
     check_spec_file(out / "needsrl", spec)  # before any run trains, as every refusal here
-    for run in needsrl_runs.values():  # what each run trained to, not what was asked of it
+    sweep_runs = {r.seed: r for r in plan(spec)}
+    for s, run in needsrl_runs.items():  # what each run trained to, not what was asked of it
         if has_network(run) or is_record(run):
             budget = load_yaml(TrainConfig, run / "config.yaml").total_env_steps
             # Its budget, or less if it stopped short; not the last update's overshoot.
             check_budget(run, min(counters(run)["env_steps"], budget), env_steps)
+            run_status(run, sweep_runs[s].config)  # a record short of the budget: refused
     settings = {
         (m, s): benchmarl_settings(m, s, env_steps, quick) for m in BENCHMARL_METHODS for s in seeds
     }
     folders = {(m, s): out / "benchmarl" / f"{m}-s{s}" for m, s in settings}
     names = run_names(seeds)
     chosen = chosen_runs(list(names.values()), only) if train else set()
-    sweep_runs = {r.seed: r for r in plan(spec)}
     needsrl_chosen = [sweep_runs[s].name for s in seeds if names["needsrl", s] in chosen]
     jobs: list[Job] = []
     if needsrl_chosen:
@@ -365,18 +285,20 @@ def run_baselines(
     finished |= {
         ("needsrl", s) for s, r in sweep_runs.items() if run_status(needsrl_runs[s], r.config)[1]
     }
+    # With --only, the chosen runs alone: another lane evaluates its own runs.
+    scored = {k for k in finished if not only or names[k] in chosen}
     evals: list[Job] = [
         (f"needsrl {s}", evaluate_needsrl, (str(r), episodes))
         for s, r in needsrl_runs.items()
-        if ("needsrl", s) in finished
+        if ("needsrl", s) in scored
     ]
     evals += [
         (f"{m} {s}", evaluate_benchmarl, (str(folders[m, s]), episodes))
         for m, s in folders
-        if (m, s) in finished
+        if (m, s) in scored
     ]
     records = run_jobs(evals, workers, progress=False)  # cached in each run's folder
-    if len(finished) < len(names):
+    if only or len(finished) < len(names):
         return {
             "finished": sorted(names[k] for k in finished),
             "missing": sorted(names[k] for k in set(names) - finished),

@@ -15,9 +15,11 @@ Its record, ``needsrl archive OUT --out DIR``, keeps
 ``needsrl restore DIR --into OUT`` copies them back where a run has no folder yet; there
 they are finished runs, which ``reproduce baselines`` neither trains nor evaluates again
 (its evaluations come from the cache). A record cannot be evaluated again (another episode
-count) or trained further (a larger budget): both need the networks, and say so. Only
-finished runs are recorded: BenchMARL cannot resume, so an unfinished run is lost with its
-machine either way.
+count) or trained further (a larger budget: needsrl's record is refused, BenchMARL's run
+trains again from scratch, as it would with its policies). Only finished runs with cached
+evaluations are recorded (``reproduce baselines`` evaluates a run once it is trained;
+``--no-train`` evaluates those that are not yet): a record without them could never be
+scored. BenchMARL cannot resume, so an unfinished run is lost with its machine either way.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ import numpy as np
 
 from needsrl.configs import InputError, write_text_atomic
 from needsrl.experiments.baselines_scores import EVAL_FILE, POLICY_FILE
+from needsrl.training.run_lock import in_use
 
 BENCHMARL_RECORD = "benchmarl_record.json"
 CURVE_FILE = "curve.json"
@@ -62,6 +65,9 @@ def read_benchmarl_record(folder: str | Path) -> dict[str, Any] | None:
             if not isinstance(record[field], dict):
                 raise TypeError(f"its {field} is not a mapping")
         int(record["total_frames"])
+        int(record["settings"]["env_steps"])
+        float(record["meta"]["train_seconds"])
+        str(record["meta"]["run_id"])
     except (ValueError, KeyError, TypeError, AttributeError) as err:
         raise InputError(f"{path}: not a BenchMARL run record ({err}); archive it again") from err
     if not (folder / CURVE_FILE).exists():
@@ -89,11 +95,15 @@ def benchmarl_curve(folder: str | Path) -> tuple[np.ndarray, np.ndarray]:
     if (folder / POLICY_FILE).is_file() or read_benchmarl_record(folder) is None:
         steps, values = read_curve(folder)
         return steps.astype(np.float64), values
-    curve = json.loads((folder / CURVE_FILE).read_text())
     try:
-        return np.asarray(curve["env_steps"], np.float64), np.asarray(curve["values"], np.float64)
-    except (KeyError, TypeError, ValueError) as err:
+        curve = json.loads((folder / CURVE_FILE).read_text())
+        steps = np.asarray(curve["env_steps"], np.float64)
+        values = np.asarray(curve["values"], np.float64)
+        if steps.ndim != 1 or steps.shape != values.shape:
+            raise ValueError(f"env_steps {steps.shape} and values {values.shape}")
+    except (OSError, KeyError, TypeError, ValueError) as err:
         raise InputError(f"{folder / CURVE_FILE}: not a learning curve ({err})") from err
+    return steps, values
 
 
 def _archive_benchmarl(run: Path, dest: Path) -> None:
@@ -112,31 +122,63 @@ def _archive_benchmarl(run: Path, dest: Path) -> None:
     write_text_atomic(dest / BENCHMARL_RECORD, json.dumps({"format": FORMAT, **record}) + "\n")
 
 
+def _run_folders(folder: Path) -> list[Path]:
+    """The run folders in ``folder`` (none if missing), not a half-copied ``.NAME.restoring``."""
+    if not folder.is_dir():
+        return []
+    return sorted(p for p in folder.iterdir() if p.is_dir() and not p.name.startswith("."))
+
+
 def archive_comparison(out: str | Path, dest: str | Path) -> dict[str, list[str]]:
-    """A record of every finished run of the comparison folder ``out`` in ``dest``; returns
-    ``{"archived": names, "uncached": names}``, the second the runs whose records lack
-    their evaluations (``reproduce baselines`` caches them once every run is trained)."""
-    from needsrl.experiments.records import archive_sweep
+    """A record of every finished and evaluated run of the comparison folder ``out`` in
+    ``dest``; returns ``{"archived": names, "uncached": names}``, the second the finished
+    runs left out because they have no cached evaluations yet (a record could never be
+    scored: ``reproduce baselines --no-train`` evaluates them)."""
+    from needsrl.experiments.records import archive_run
+    from needsrl.experiments.sweep import (
+        SPEC_FILE,
+        check_spec_file,
+        load_spec,
+        plan,
+        run_status,
+        save_spec,
+    )
 
     out, dest = Path(out), Path(dest)
+    if not is_comparison(out):
+        raise InputError(f"{out}: not a baselines comparison (no {NEEDSRL}/{SPEC_FILE})")
     if dest.resolve().is_relative_to(out.resolve()):
         raise InputError(f"--out: {dest} is inside the comparison {out}; allowed: another folder")
-    archived: list[str] = []
-    if (out / NEEDSRL).is_dir():
-        done = archive_sweep(out / NEEDSRL, dest / NEEDSRL)["archived"]
-        archived += [f"{NEEDSRL}/{name}" for name in done]
-    runs = sorted((out / BENCHMARL).iterdir()) if (out / BENCHMARL).is_dir() else []
-    for run in runs:
-        if run.is_dir() and saved_benchmarl(run) is not None:
-            _archive_benchmarl(run, dest / BENCHMARL / run.name)
-            archived.append(f"{BENCHMARL}/{run.name}")
-    uncached = [name for name in archived if not (dest / name / EVAL_FILE).exists()]
+    finished: list[tuple[str, Path]] = []
+    if (out / NEEDSRL / SPEC_FILE).exists():
+        spec = load_spec(out / NEEDSRL / SPEC_FILE)
+        check_spec_file(dest / NEEDSRL, spec)  # records of one comparison only
+        for r in plan(spec, out / NEEDSRL / SPEC_FILE):
+            if run_status(out / NEEDSRL / r.name, r.config)[1]:
+                finished.append((f"{NEEDSRL}/{r.name}", out / NEEDSRL / r.name))
+        save_spec(spec, dest / NEEDSRL)
+    finished += [
+        (f"{BENCHMARL}/{run.name}", run)
+        for run in _run_folders(out / BENCHMARL)
+        if saved_benchmarl(run) is not None
+    ]
+    archived, uncached = [], []
+    for name, run in finished:
+        if not (run / EVAL_FILE).exists():
+            uncached.append(name)
+        elif name.startswith(NEEDSRL):
+            archive_run(run, dest / name)
+            archived.append(name)
+        else:
+            _archive_benchmarl(run, dest / name)
+            archived.append(name)
     return {"archived": archived, "uncached": uncached}
 
 
 def restore_comparison(records: str | Path, out: str | Path) -> dict[str, list[str]]:
     """Copy a comparison's records into the comparison folder ``out``, each only where that
-    run has no folder yet; returns ``{"restored": names, "kept": names}``."""
+    run has no folder yet (or, for a BenchMARL run, a folder of an unfinished run that no
+    process trains: it cannot resume); returns ``{"restored": names, "kept": names}``."""
     from needsrl.experiments.records import restore_records
 
     records, out = Path(records), Path(out)
@@ -150,14 +192,14 @@ def restore_comparison(records: str | Path, out: str | Path) -> dict[str, list[s
         done = restore_records(records / NEEDSRL, out / NEEDSRL)
         restored += [f"{NEEDSRL}/{n}" for n in done["restored"]]
         kept += [f"{NEEDSRL}/{n}" for n in done["kept"]]
-    runs = sorted((records / BENCHMARL).iterdir()) if (records / BENCHMARL).is_dir() else []
-    for run in runs:
-        if not run.is_dir() or read_benchmarl_record(run) is None:
+    for run in _run_folders(records / BENCHMARL):
+        if read_benchmarl_record(run) is None:
             continue
         name, target = f"{BENCHMARL}/{run.name}", out / BENCHMARL / run.name
-        if target.exists():
+        if target.exists() and (in_use(target) or saved_benchmarl(target) is not None):
             kept.append(name)
             continue
+        shutil.rmtree(target, ignore_errors=True)  # an unfinished run, which cannot resume
         tmp = target.parent / f".{run.name}.restoring"
         shutil.rmtree(tmp, ignore_errors=True)
         shutil.copytree(run, tmp)

@@ -46,7 +46,6 @@ processes, one torch thread each; each run's evaluations are cached in its folde
 
 from __future__ import annotations
 
-import fnmatch
 import json
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -70,6 +69,7 @@ from needsrl.experiments.stoppable_pool import StoppablePool
 from needsrl.experiments.sweep import (
     SweepSpec,
     check_spec_file,
+    match_names,
     plan,
     raise_failures,
     run_status,
@@ -204,23 +204,6 @@ def run_names(seeds: Sequence[int]) -> dict[tuple[str, int], str]:
     return {(m, s): f"{m}-s{s}" for m in METHODS for s in seeds}
 
 
-def chosen_runs(names: Sequence[str], only: Sequence[str]) -> set[str]:
-    """The names matching any shell-style pattern of ``only`` (none: every name); a
-    pattern matching nothing is refused, listing the names."""
-    if not only:
-        return set(names)
-    chosen: set[str] = set()
-    for pattern in only:
-        hits = fnmatch.filter(names, pattern)
-        if not hits:
-            raise InputError(
-                f"--only: {pattern!r} matches no run of the comparison; allowed: "
-                f"patterns over {', '.join(names)}"
-            )
-        chosen.update(hits)
-    return chosen
-
-
 def run_baselines(
     out: str | Path,
     env_steps: int = DEFAULT_ENV_STEPS,
@@ -264,7 +247,7 @@ def run_baselines(
     }
     folders = {(m, s): out / "benchmarl" / f"{m}-s{s}" for m, s in settings}
     names = run_names(seeds)
-    chosen = chosen_runs(list(names.values()), only) if train else set()
+    chosen = match_names(list(names.values()), only, "the comparison") if train else set()
     needsrl_chosen = [sweep_runs[s].name for s in seeds if names["needsrl", s] in chosen]
     jobs: list[Job] = []
     if needsrl_chosen:

@@ -20,6 +20,7 @@ import json
 import os
 import re
 import signal
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -232,15 +233,20 @@ def _has_more_seeds(path: Path, spec: SweepSpec) -> bool:
 def select(runs: list[SweepRun], only: tuple[str, ...] | list[str]) -> set[str]:
     """The names of the runs that match any of the shell-style patterns ``only`` (every
     run if none); a pattern that matches no run is refused, naming the runs there are."""
+    return match_names([run.name for run in runs], only, "the sweep")
+
+
+def match_names(names: list[str], only: Sequence[str], of: str) -> set[str]:
+    """The ``names`` that match any of the shell-style patterns ``only`` (every name if
+    none); a pattern that matches none is refused, naming the runs of ``of`` there are."""
     if not only:
-        return {run.name for run in runs}
-    names = [run.name for run in runs]
+        return set(names)
     chosen: set[str] = set()
     for pattern in only:
         hits = fnmatch.filter(names, pattern)
         if not hits:
             raise InputError(
-                f"--only: {pattern!r} matches no run of the sweep; allowed: "
+                f"--only: {pattern!r} matches no run of {of}; allowed: "
                 f"shell-style patterns over its runs {names}"
             )
         chosen.update(hits)

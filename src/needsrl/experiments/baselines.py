@@ -233,9 +233,9 @@ def run_baselines(
     if out.exists() and not out.is_dir():
         raise InputError(f"--out: {out} is a file; allowed: a folder (created if missing)")
     spec = needsrl_spec(env_steps, seeds, quick)
-    needsrl_runs = {r.seed: out / "needsrl" / r.name for r in plan(spec)}
-    check_spec_file(out / "needsrl", spec)  # before any run trains, as every refusal here
     sweep_runs = {r.seed: r for r in plan(spec)}
+    needsrl_runs = {s: out / "needsrl" / r.name for s, r in sweep_runs.items()}
+    check_spec_file(out / "needsrl", spec)  # before any run trains, as every refusal here
     for s, run in needsrl_runs.items():  # what each run trained to, not what was asked of it
         if has_network(run) or is_record(run):
             budget = load_yaml(TrainConfig, run / "config.yaml").total_env_steps

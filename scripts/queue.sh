@@ -38,8 +38,10 @@ run() {  # MINUTES SPEC OUT RUN_NAME
   $BIN/needsrl sweep "$2" --out "$3" --workers 1 --quiet --only "$4"
 }
 # A run of issue 11's comparison (`reproduce baselines`, its default budget: 300k
-# env-steps); a run the other lane trains is left to it. BenchMARL's runs take about 85
-# minutes a lane (60 env-steps/s), needsrl's about 8.
+# env-steps); a run the other lane trains is left to it. BenchMARL's runs took about 85
+# minutes a lane on TorchRL's wrapper per world (60 env-steps/s); on the task's batched
+# env (its default since 2026-12-22) about 8x less per batch, so 20 allows for its start-up
+# (not yet measured on a full run). needsrl's take about 8.
 baseline() {  # MINUTES RUN_NAME
   fits "$1" || return 0
   $BIN/needsrl reproduce baselines --out results/baselines --workers 1 --quiet --only "$2"
@@ -55,7 +57,7 @@ lane() {
     for v in all own others none; do run 45 $fig4/sweep.yaml $fig4 "needs_mode=$v-s$s"; done
   done
   for s in 0 1 2; do baseline 8 "needsrl-s$s"; done
-  for s in 0 1 2; do for m in ippo mappo; do baseline 85 "$m-s$s"; done; done
+  for s in 0 1 2; do for m in ippo mappo; do baseline 20 "$m-s$s"; done; done
   for s in 0 1 2; do run 60 specs/occluded_selfplay.yaml results/occluded_selfplay "base-s$s"; done
 }
 lane &

@@ -108,7 +108,8 @@ def _benchmarl_rollout(exp, groups, task_config):
             roll = env.rollout(MAX_STEPS, policy=policy, auto_reset=False, tensordict=td)
     finally:
         env.close()
-    return {exp.group_map[g][0]: roll[g, "action"][:, 0].numpy() for g in groups}
+    actions = {g: roll[g, "action"] for g in groups}  # the batched env's: [1, T, 1, 2]
+    return {exp.group_map[g][0]: a.reshape(MAX_STEPS, 2).numpy() for g, a in actions.items()}
 
 
 def test_the_actor_plays_the_benchmarl_policies_deterministic_actions(trained):
@@ -116,6 +117,9 @@ def test_the_actor_plays_the_benchmarl_policies_deterministic_actions(trained):
     groups = ["uav", "ugv", "target"]
     log, mine = _play(BenchmarlActor(exp, groups))
     theirs = _benchmarl_rollout(exp, groups, {})
+    serial = _benchmarl_rollout(exp, groups, {"envs": "serial"})  # TorchRL's own wrapper
+    for agent, actions in serial.items():
+        np.testing.assert_array_equal(theirs[agent], actions)
     assert set(mine) == set(theirs) == {"uav_0", "ugv_0", "target_0"}
     for agent, actions in theirs.items():
         assert actions.shape == (MAX_STEPS, 2)

@@ -19,7 +19,9 @@ update, 3 epochs of 4 minibatches, gamma 0.9, lambda 0.95):
   runner, so its CPU time is counted; RLlib batches their inference), sequences of 20
   steps.
 - **BenchMARL IPPO / MAPPO**: BenchMARL's own models on the task of
-  :mod:`needsrl.interop.benchmarl_task`.
+  :mod:`needsrl.interop.benchmarl_task`, on its default batched env (one env of all 32
+  worlds); IPPO also on TorchRL's ``PettingZooWrapper`` of one world each, batched by
+  BenchMARL's ``SerialEnv`` (``envs: serial``), which shows what the wrapper costs.
 """
 
 from __future__ import annotations
@@ -118,9 +120,11 @@ def rllib_throughput(env_steps: int) -> Throughput:
             ray.shutdown()
 
 
-def benchmarl_throughput(algorithm: str, env_steps: int) -> Throughput:
+def benchmarl_throughput(algorithm: str, env_steps: int, envs: str = "batched") -> Throughput:
     """BenchMARL's ``algorithm`` (its default MLP on flattened maps) at needsrl's batch
-    shape, every robot learning; ``Experiment.run()`` is timed (its first batch included)."""
+    shape, every robot learning; ``Experiment.run()`` is timed (its first batch included).
+    ``envs``: the task's ``envs`` (``batched``: one env of every world; ``serial``: TorchRL's
+    ``PettingZooWrapper`` per world in BenchMARL's ``SerialEnv``)."""
     import logging
     import tempfile
 
@@ -135,6 +139,7 @@ def benchmarl_throughput(algorithm: str, env_steps: int) -> Throughput:
             seed=0,
             env_steps=env_steps,
             folder=folder,
+            env={"envs": envs},
             **benchmarl_batch(TrainConfig()),
         )
 
@@ -142,7 +147,7 @@ def benchmarl_throughput(algorithm: str, env_steps: int) -> Throughput:
             exp.run()
             return int(max(read_scalar(exp.folder_name, "counters_total_frames").values()))
 
-        return _timed(f"BenchMARL {algorithm.upper()}, MLP", work)
+        return _timed(f"BenchMARL {algorithm.upper()}, MLP, {envs} envs", work)
 
 
 def run_libraries_bench(env_steps: int = 12_800) -> str:
@@ -152,6 +157,7 @@ def run_libraries_bench(env_steps: int = 12_800) -> str:
         raise InputError(f"--env-steps: got {env_steps!r}; allowed: {allowed}")
     rows = [needsrl_throughput(env_steps), rllib_throughput(env_steps)]
     rows += [benchmarl_throughput(a, env_steps) for a in ("ippo", "mappo")]
+    rows.append(benchmarl_throughput("ippo", env_steps, envs="serial"))
     tag = bench_simple_tag(5.0)
     base = rows[0]
     lines = [

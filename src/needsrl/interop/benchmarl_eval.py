@@ -84,10 +84,11 @@ class BenchmarlActor:
                 "groups of one robot each (the tracking task's)",
                 experiment.group_map[g],
             )
-        base = experiment.test_env.base_env  # the PettingZooWrapper, before the transforms
+        base = experiment.test_env.base_env  # the task's env, before the transforms
         self.groups = groups
         self.agents = {g: experiment.group_map[g][0] for g in groups}
-        self.specs = {g: base.observation_spec[g, "observation"] for g in groups}
+        spec = base.full_observation_spec_unbatched  # a batched env's: one world's
+        self.specs = {g: spec[g, "observation"] for g in groups}
         self.policies = {g: experiment.algorithm.get_policy_for_loss(g) for g in groups}
         # Fresh copies of the task's transforms; they skip the groups this actor does not
         # play (e.g. the target's map beside a scripted target).

@@ -12,12 +12,17 @@ Design:
   preset, and EnvConfig's own checks name a bad field. Every robot learns by default (the
   paper's setting, the target too); ``target_policy: evasive`` (any name in
   ``needsrl.policies.POLICIES``) lets the env drive the target, so only the team learns.
-  One task-only key, ``maps`` (below).
+  Two task-only keys, ``maps`` and ``envs`` (below).
 - **Groups.** One group per robot: ``uav``, ``ugv``, ``target`` (TorchRL's default names).
   A group stacks its agents' tensors, and the robots' maps differ (the UAV's is top-down
   over 10 m, 21 x 21 cells; the UGV's and target's a front view over 2 m, 8 x 17), as do
   their vectors (the target has no ``comm``). One group each also means no parameters are
   shared between robots, as in needsrl's own networks.
+- **Envs.** ``envs: batched`` (default) gives BenchMARL one env of all its worlds
+  (:class:`~needsrl.interop.torchrl_batched.BatchedTrackingEnv`: one needsrl core, the
+  wrapper's specs and episodes, several times faster); ``envs: serial`` gives it TorchRL's
+  ``PettingZooWrapper`` of one world, which BenchMARL batches in a ``SerialEnv``. World
+  ``i`` of either gets the same seed and plays the same episodes.
 - **Global state.** TorchRL's ``PettingZooWrapper(return_state=True)`` puts the env's
   ``state()`` (``needsrl.env.global_state``) at ``"state"``: MAPPO's and MASAC's critics
   read it; IPPO's read each robot's observation.
@@ -32,9 +37,10 @@ Design:
 - **Episodes.** needsrl truncates every robot at ``max_steps`` (never terminates): TorchRL
   reports ``truncated``, so value targets bootstrap at the cut. ``max_steps`` is also the
   evaluation rollout length.
-- **Seeding.** Every env the task makes gets its own seed, drawn from (experiment seed,
-  ``get_env_fun`` call, env index) with ``numpy.random.SeedSequence``: BenchMARL passes one
-  seed to every env, which would give the serial envs of a batch the same worlds. (With
+- **Seeding.** Every world the task makes gets its own seed, drawn from (experiment seed,
+  ``get_env_fun`` call, world index) with ``numpy.random.SeedSequence``
+  (``torchrl_batched.derived_seed``): BenchMARL passes one seed to every env, which would
+  give the serial envs of a batch the same worlds. (With ``envs: serial`` and
   ``parallel_collection`` the env function is copied into each worker, which then repeats
   the same seeds.)
 - **Counting.** A BenchMARL frame is one step of one world, all its robots at once:
@@ -61,10 +67,10 @@ from tensordict import TensorDictBase
 from torch import nn
 from torchrl.data import Composite
 from torchrl.envs import EnvBase, FlattenObservation, PermuteTransform, Transform
-from torchrl.envs.libs.pettingzoo import PettingZooWrapper
 
 from needsrl.configs import InputError, apply_overrides, check, safe_load
-from needsrl.env.tracking import TrackingEnv
+from needsrl.env.core import acting_robots
+from needsrl.interop.torchrl_batched import BatchedTrackingEnv, derived_seed, single_world_wrapper
 from needsrl.world.config import TARGET, UAV, UGV, EnvConfig
 
 GROUPS = {"uav": UAV, "ugv": UGV, "target": TARGET}
@@ -72,7 +78,9 @@ GROUPS = {"uav": UAV, "ugv": UGV, "target": TARGET}
 TEAM_GROUPS = ("uav", "ugv")
 MAPS = ("flat", "image")
 """Values of the task-only key ``maps`` (see the module doc)."""
-TASK_OPTIONS = {"maps": "flat"}
+ENVS = ("batched", "serial")
+"""Values of the task-only key ``envs`` (see the module doc)."""
+TASK_OPTIONS = {"maps": "flat", "envs": "batched"}
 """Task-config keys that are not EnvConfig fields, with their defaults."""
 MODELS = {"mlp": "flat", "cnn": "image"}
 """``make_experiment(model=...)`` -> the ``maps`` layout that model reads."""
@@ -91,12 +99,6 @@ def env_config(config: Mapping[str, Any] | None = None) -> EnvConfig:
     return apply_overrides(EnvConfig(), flat)
 
 
-def _seed(seed: int | None, *path: int) -> int | None:
-    if seed is None:
-        return None
-    return int(np.random.SeedSequence([seed, *path]).generate_state(1)[0])
-
-
 class TrackingClass(TaskClass):
     """BenchMARL's task class of the tracking world (see the module doc)."""
 
@@ -104,6 +106,8 @@ class TrackingClass(TaskClass):
         super().__init__(name, dict(config or {}))
         maps = self.config.get("maps", TASK_OPTIONS["maps"])
         check(maps in MAPS, "maps", f"one of {MAPS}", maps)
+        envs = self.config.get("envs", TASK_OPTIONS["envs"])
+        check(envs in ENVS, "envs", f"one of {ENVS}", envs)
         self.env_config  # noqa: B018 - validates the EnvConfig fields now, by name
         self._calls = 0
 
@@ -117,17 +121,15 @@ class TrackingClass(TaskClass):
     ) -> Callable[[], EnvBase]:
         config, call, made = self.env_config, self._calls, itertools.count()
         self._calls += 1
+        agents = acting_robots(config, None)
+        groups = {g: [a] for g, a in GROUPS.items() if a in agents}
+        if self.config.get("envs", TASK_OPTIONS["envs"]) == "batched":
+            seeds = [derived_seed(seed, call, i) for i in range(num_envs)]
+            return lambda: BatchedTrackingEnv(config, seeds, groups, device)
 
-        def make() -> EnvBase:
-            env = TrackingEnv(config)
-            groups = {g: [a] for g, a in GROUPS.items() if a in env.possible_agents}
-            return PettingZooWrapper(
-                env=env,
-                return_state=True,
-                group_map=groups,
-                categorical_actions=True,
-                seed=_seed(seed, call, next(made)),
-                device=device,
+        def make() -> EnvBase:  # one world; BenchMARL batches num_envs of them
+            return single_world_wrapper(
+                config, groups, derived_seed(seed, call, next(made)), device
             )
 
         return make
@@ -148,7 +150,7 @@ class TrackingClass(TaskClass):
         return env.group_map
 
     def _group_entries(self, env: EnvBase, keep: str) -> Composite:
-        spec = env.observation_spec.clone()
+        spec = env.full_observation_spec_unbatched.clone()  # a batched env's: one world's
         for group in self.group_map(env):
             for key in list(spec[group].keys()):
                 if key != keep:
@@ -163,10 +165,10 @@ class TrackingClass(TaskClass):
         return self._group_entries(env, "info")
 
     def state_spec(self, env: EnvBase) -> Composite | None:
-        return Composite({"state": env.observation_spec["state"].clone()})
+        return Composite({"state": env.full_observation_spec_unbatched["state"].clone()})
 
     def action_spec(self, env: EnvBase) -> Composite:
-        return env.full_action_spec
+        return env.full_action_spec_unbatched
 
     def action_mask_spec(self, env: EnvBase) -> Composite | None:
         return None
@@ -176,7 +178,7 @@ class TrackingClass(TaskClass):
             name: [(g, "observation", name) for g in self.group_map(env)]
             for name in ("map", "comm_map")
         }
-        present = set(env.observation_spec.keys(True, True))
+        present = set(env.full_observation_spec_unbatched.keys(True, True))
         own, mate = ([k for k in keys[n] if k in present] for n in ("map", "comm_map"))
         if self.config.get("maps", TASK_OPTIONS["maps"]) == "flat":
             return [FlattenObservation(-3, -1, in_keys=own + mate)]

@@ -18,6 +18,7 @@ from needsrl.experiments.claims import (
     fig4_claims,
     steps_to,
 )
+from needsrl.experiments.fig4_scores import fig4_scores, scores_markdown
 from needsrl.experiments.stats import t_interval
 
 STEPS = np.arange(1, 101) * 1000.0
@@ -121,13 +122,37 @@ def test_equal_variants_are_inconclusive_and_a_curve_that_never_arrives_is_censo
         fig4_claims({v: same[v] for v in ("all", "own", "others")}, {v: [1.0] for v in same})
 
 
+def test_scores_give_each_variant_over_seeds_and_all_needs_minus_each():
+    evals = {
+        v: [
+            {o: {"success_rate": s, "team_return": 10 * s + k} for o in ("self", "evasive")}
+            for k, s in enumerate(rates)
+        ]
+        for v, rates in {"all": [1.0, 0.9, 0.8], "own": [0.5, 0.7, 0.6], "none": [0.2, 0.2]}.items()
+    }
+    scores = fig4_scores(evals, ["self", "evasive"])
+    ret = scores["evasive"]["team_return"]
+    all_ret, own_ret = [10.0, 10.0, 10.0], [5.0, 8.0, 8.0]
+    assert ret["variants"]["all"][:3] == list(t_interval(all_ret))
+    assert ret["variants"]["own"][3] == own_ret
+    assert ret["all_minus"]["own"] == list(t_interval(all_ret, own_ret))
+    assert "all" not in ret["all_minus"]
+    success = scores["self"]["success_rate"]
+    assert success["variants"]["none"][:3] == [0.2, 0.2, 0.2]  # no spread: a point interval
+    assert success["all_minus"]["own"][1] > 0  # All-Needs above Own-Needs here
+    table = scores_markdown(scores)
+    assert table.count("| All-Needs | 3 |") == 2 and table.count("| None-Needs | 2 |") == 2
+    assert "0.30 [" in table  # All minus Own in success, with its interval
+
+
 def test_reproduce_fig4_quick_writes_figures_and_claims_and_resumes(
     quick_fig4, tmp_path, monkeypatch
 ):
     out = tmp_path / "fig4"  # drawn by `reproduce fig4 --quick --seeds 2` (conftest.py)
     shutil.copytree(quick_fig4, out)
     args = ["reproduce", "fig4", "--out", str(out), "--quick", "--seeds", "2"]
-    for name in ("fig4a.png", "fig4b.png", "fig4c.png", "claims.md", "claims.json", "fig4.json"):
+    names = ("fig4a.png", "fig4b.png", "fig4c.png", "claims.md", "claims.json", "fig4.json")
+    for name in (*names, "scores.md"):
         assert (out / name).stat().st_size > 0, name
     result = json.loads((out / "fig4.json").read_text())
     assert set(result["evaluations"]) == set(fig4.VARIANTS)

@@ -16,6 +16,8 @@ hyperparameters over the same seeds; then, from those runs:
 - **claims** ``claims.md`` / ``claims.json``: each claim of Fig. 4 with its statistic,
   interval and verdict (:mod:`needsrl.experiments.claims`), and ``fig4.json`` with every
   number behind the figures.
+- **scores** ``scores.md``: per opponent of 4c, every variant's success and team return
+  over seeds and All-Needs minus each other variant (:mod:`needsrl.experiments.fig4_scores`).
 
 Everything resumes: the sweep skips finished runs, and each run's evaluations and 4b panel
 are cached in ``RUN/fig4_eval.json`` and ``RUN/fig4b_frame.npz`` while the run (its final
@@ -42,6 +44,7 @@ from needsrl.experiments.claims import (
     sample_mean,
 )
 from needsrl.experiments.evaluate import evaluate_run
+from needsrl.experiments.fig4_scores import fig4_scores, scores_markdown
 from needsrl.experiments.records import counters, has_network
 from needsrl.experiments.stats import RATE, t_interval
 from needsrl.experiments.sweep import SweepSpec, check_spec_file, plan, run_status, run_sweep
@@ -326,6 +329,7 @@ def run_fig4(
     plot_paths(frames, out / "fig4b.png")
     plot_success(success, out / "fig4c.png")
     all_curve = curves[CURVES["against the learning target"]]["all"]
+    scores = fig4_scores(evals, OPPONENTS)
     result = {
         "seeds": seeds,
         "runs": {v: [run.name for run in rs] for v, rs in runs.items()},
@@ -336,10 +340,12 @@ def run_fig4(
         "flattening": flattening(all_curve),
         "evaluations": evals,
         "claims": claims_json(claims),
+        "scores": scores,
     }
     write_text_atomic(out / "fig4.json", json_text(result))
     write_text_atomic(out / "claims.json", json_text(claims_json(claims)))
     write_text_atomic(out / "claims.md", claims_markdown(claims) + "\n")
+    write_text_atomic(out / "scores.md", scores_markdown(scores))
     return result
 
 

@@ -155,9 +155,11 @@ def run_libraries_bench(env_steps: int = 12_800) -> str:
     if not isinstance(env_steps, int) or env_steps < TrainConfig().env_steps_per_update:
         allowed = f"an integer >= {TrainConfig().env_steps_per_update} (one update)"
         raise InputError(f"--env-steps: got {env_steps!r}; allowed: {allowed}")
-    rows = [needsrl_throughput(env_steps), rllib_throughput(env_steps)]
-    rows += [benchmarl_throughput(a, env_steps) for a in ("ippo", "mappo")]
-    rows.append(benchmarl_throughput("ippo", env_steps, envs="serial"))
+    # RLlib last: Ray's processes may still be winding down after it stops, and would
+    # slow whichever trainer came next (in one run IPPO came out slower than MAPPO there).
+    rows = [needsrl_throughput(env_steps)]
+    rows += [benchmarl_throughput("ippo", env_steps, envs=e) for e in ("serial", "batched")]
+    rows += [benchmarl_throughput("mappo", env_steps), rllib_throughput(env_steps)]
     tag = bench_simple_tag(5.0)
     base = rows[0]
     lines = [

@@ -46,19 +46,43 @@ baseline() {  # MINUTES RUN_NAME
   fits "$1" || return 0
   $BIN/needsrl reproduce baselines --out results/baselines --workers 1 --quiet --only "$2"
 }
-# The order is what a session can finish. Issue 9 first: the occluded scenario at GAE
-# lambda 0.5 (three runs; scored with `needsrl bench contest` while their checkpoints
-# exist, then archived). Then Fig. 4 seed by seed, so that every variant gains seeds at
-# the same pace (All-Needs' five seeds, Fig. 3's source, are finished). Then issue 9's
-# self-play where a target can hide (about an hour a run in occluded).
+# The order is what a session can finish, lowest issue first: issue 9's occluded runs at
+# GAE lambda 0.5 (finished and archived), Fig. 4 seed by seed (issue 10: every variant
+# gains seeds at the same pace), issue 9's self-play where a target can hide (about an
+# hour a run in occluded), then issue 11's comparison.
 lane() {
   for s in 0 1 2; do run 50 specs/occluded_lambda.yaml results/occluded_lambda "base-s$s"; done
   for s in 0 1 2 3 4; do
     for v in all own others none; do run 45 $fig4/sweep.yaml $fig4 "needs_mode=$v-s$s"; done
   done
+  for s in 0 1 2; do run 60 specs/occluded_selfplay.yaml results/occluded_selfplay "base-s$s"; done
   for s in 0 1 2; do baseline 8 "needsrl-s$s"; done
   for s in 0 1 2; do for m in ippo mappo; do baseline 20 "$m-s$s"; done; done
-  for s in 0 1 2; do run 60 specs/occluded_selfplay.yaml results/occluded_selfplay "base-s$s"; done
+}
+# Issue 9's scores of a sweep's finished runs, while their checkpoints exist (a record has
+# none): the contest (`bench contest`, the episodes of BENCHMARKS' tables) and each learned
+# target against `greedy_pursuit`, kept in records/NAME beside the runs' records.
+score_contest() {  # NAME
+  local out=records/$1 runs
+  runs=$($BIN/python -c "
+from pathlib import Path; from needsrl.experiments.sweep import load_spec, plan, run_status
+d = Path('results/$1')
+print(' '.join(str(d / r.name) for r in plan(load_spec(d / 'sweep.yaml'))
+               if (d / r.name / 'checkpoint.pt').exists() and run_status(d / r.name, r.config)[1]))")
+  [ -n "$runs" ] || return 0
+  mkdir -p "$out"
+  for run in $runs; do  # each file is written once, whole (tmp, then mv); a failure is said
+    local name
+    name=$(basename "$run")
+    keep "$out/contest-$name.md" $BIN/needsrl bench contest --runs "$run"
+    keep "$out/target-vs-greedy-$name.json" \
+      $BIN/needsrl evaluate "$run" --team greedy_pursuit --episodes 500 --json
+  done
+}
+keep() {  # FILE COMMAND...: COMMAND's output in FILE, unless FILE is there already
+  local f=$1; shift
+  [ ! -e "$f" ] || return 0
+  if "$@" > "$f.tmp"; then mv "$f.tmp" "$f"; else echo "queue: $* failed" >&2; rm -f "$f.tmp"; fi
 }
 lane &
 lane1=$!
@@ -73,7 +97,7 @@ wait $lane1
 $BIN/needsrl reproduce fig4 --out results/fig4 --no-train --quiet || true
 $BIN/needsrl archive $fig4 --out records/fig4
 for name in occluded_lambda occluded_selfplay; do
-  [ ! -e results/$name/sweep.yaml ] || $BIN/needsrl archive results/$name --out records/$name
+  [ ! -e results/$name/sweep.yaml ] || { score_contest $name; $BIN/needsrl archive results/$name --out records/$name; }
 done
 if [ -d results/baselines ]; then  # evaluates the finished runs; the report once all are in
   $BIN/needsrl reproduce baselines --out results/baselines --no-train --quiet || true

@@ -59,7 +59,9 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
             **({"env_steps": steps} if steps else {}),
         )
         print((args.out / "claims.md").read_text())
-        print(f"{args.out}: fig4a.png, fig4b.png, fig4c.png, claims.md, claims.json, fig4.json")
+        print(
+            f"{args.out}: fig4a.png, fig4b.png, fig4c.png, claims.md, claims.json, scores.md, fig4.json"
+        )
         print(f"All-Needs' curve over the last quarter: {result['flattening']}")
         return 0
     from needsrl.experiments.fig3 import all_needs_runs, run_fig3

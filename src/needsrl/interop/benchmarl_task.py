@@ -20,7 +20,8 @@ Design:
   shared between robots, as in needsrl's own networks.
 - **Envs.** ``envs: batched`` (default) gives BenchMARL one env of all its worlds
   (:class:`~needsrl.interop.torchrl_batched.BatchedTrackingEnv`: one needsrl core, the
-  wrapper's specs and episodes, several times faster); ``envs: serial`` gives it TorchRL's
+  wrapper's specs and episodes; 8x less time for a BenchMARL PPO iteration in a profile,
+  BENCHMARKS.md); ``envs: serial`` gives it TorchRL's
   ``PettingZooWrapper`` of one world, which BenchMARL batches in a ``SerialEnv``. World
   ``i`` of either gets the same seed and plays the same episodes.
 - **Global state.** TorchRL's ``PettingZooWrapper(return_state=True)`` puts the env's

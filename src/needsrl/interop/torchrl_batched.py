@@ -95,6 +95,9 @@ class BatchedTrackingEnv(EnvBase):
             self.full_done_spec_unbatched = probe.full_done_spec.clone()
         finally:
             probe.close()
+        # Which groups carry infos is fixed by the specs; asked once, not every step.
+        spec_keys = set(self.full_observation_spec_unbatched.keys(True))
+        self._info_groups = {g for g in self.group_map if (g, "info") in spec_keys}
         # As the wrapper does when made: each world starts an episode from its seed (which
         # sized the wrapper's specs), and the first reset goes on from there.
         for b, seed in enumerate(seeds):
@@ -158,7 +161,7 @@ class BatchedTrackingEnv(EnvBase):
             group: dict[str, Any] = {
                 "observation": self._stack(obs_spec[g, "observation"], batch.obs, members)
             }
-            if (g, "info") in obs_spec.keys(True):
+            if g in self._info_groups:
                 group["info"] = self._stack(obs_spec[g, "info"], batch.infos, members)
             if step:
                 group["reward"] = torch.stack(

@@ -7,6 +7,7 @@ import shutil
 
 import numpy as np
 import pytest
+from scipy import stats
 
 from needsrl.cli.main import main
 from needsrl.experiments import fig4
@@ -18,7 +19,8 @@ from needsrl.experiments.claims import (
     fig4_claims,
     steps_to,
 )
-from needsrl.experiments.fig4_scores import fig4_scores, scores_markdown
+from needsrl.experiments.fig4_predictors import predictor_errors, predictors_markdown
+from needsrl.experiments.fig4_scores import comparisons_markdown, fig4_scores, scores_markdown
 from needsrl.experiments.stats import t_interval
 
 STEPS = np.arange(1, 101) * 1000.0
@@ -143,6 +145,53 @@ def test_scores_give_each_variant_over_seeds_and_all_needs_minus_each():
     table = scores_markdown(scores)
     assert table.count("| All-Needs | 3 |") == 2 and table.count("| None-Needs | 2 |") == 2
     assert "0.30 [" in table  # All minus Own in success, with its interval
+    # Each difference's Welch p, and its Benjamini-Hochberg q over all 8 of them.
+    p = success["all_minus_p"]["own"]
+    assert p == pytest.approx(
+        stats.ttest_ind([1.0, 0.9, 0.8], [0.5, 0.7, 0.6], equal_var=False).pvalue
+    )
+    family = [d[m]["all_minus_p"][v] for d in scores.values() for m in d for v in ("own", "none")]
+    assert success["all_minus_q"]["own"] == pytest.approx(
+        stats.false_discovery_control(np.array(family))[family.index(p)]
+    )
+    assert "**8 differences**" in table and f"smallest p: {min(family):.3f}" in table
+
+
+def test_a_difference_is_kept_only_if_it_survives_the_correction():
+    clear = {"all": [10.0, 11.0, 12.0, 10.5], "own": [0.0, 1.0, 0.5, 1.5]}
+    noise = {"all": [1.0, 2.0, 3.0], "own": [1.5, 2.5, 2.0]}
+    evals = {v: [{"a": {"success_rate": 0.5, "team_return": x}} for x in clear[v]] for v in clear}
+    kept = comparisons_markdown(fig4_scores(evals, ["a"]))
+    assert "team return against a, All-Needs minus Own-Needs." in kept  # the one kept
+    evals = {v: [{"a": {"success_rate": 0.5, "team_return": x}} for x in noise[v]] for v in noise}
+    assert "over the family: none." in comparisons_markdown(fig4_scores(evals, ["a"]))
+    # No spread anywhere: no p-value, and the report says so instead of failing.
+    evals = {v: [{"a": {"success_rate": 1.0, "team_return": 1.0}}] * 2 for v in noise}
+    assert "No difference above has a p-value" in comparisons_markdown(fig4_scores(evals, ["a"]))
+
+
+def test_predictor_errors_average_each_runs_last_quarter_against_its_baseline():
+    def log(error: float, baseline: float) -> list[dict]:
+        early = [{"global_step": s, "losses/uav_0/needs_mae": 9.0} for s in range(6)]
+        early = [{**r, "losses/uav_0/needs_mae_mean_label": 9.0} for r in early]
+        late = [  # the last quarter of 8 updates: these two alone count
+            {
+                "global_step": s,
+                "losses/uav_0/needs_mae": error,
+                "losses/uav_0/needs_mae_mean_label": baseline,
+                "charts/SPS": 1.0,
+            }
+            for s in (6, 7)
+        ]
+        return early + late
+
+    errors = predictor_errors({"all": [log(0.05, 0.1), log(0.1, 0.1)], "none": [[{"x": 1}]]})
+    uav = errors["all"]["uav_0"]
+    assert uav["error"][3] == [0.05, 0.1] and uav["baseline"][3] == [0.1, 0.1]
+    assert uav["ratio"][:3] == list(t_interval([0.5, 1.0]))
+    assert errors["none"] == {}  # no predictor: no row
+    table = predictors_markdown(errors)
+    assert "| All-Needs | uav_0 | 2 | 0.075 [" in table and "None-Needs" not in table
 
 
 def test_reproduce_fig4_quick_writes_figures_and_claims_and_resumes(
@@ -152,9 +201,12 @@ def test_reproduce_fig4_quick_writes_figures_and_claims_and_resumes(
     shutil.copytree(quick_fig4, out)
     args = ["reproduce", "fig4", "--out", str(out), "--quick", "--seeds", "2"]
     names = ("fig4a.png", "fig4b.png", "fig4c.png", "claims.md", "claims.json", "fig4.json")
-    for name in (*names, "scores.md"):
+    for name in (*names, "scores.md", "predictors.md"):
         assert (out / name).stat().st_size > 0, name
     result = json.loads((out / "fig4.json").read_text())
+    # A robot has a predictor where it reads the other side's needs (agents/config.py).
+    assert set(result["predictors"]["all"]) == {"uav_0", "ugv_0", "target_0"}
+    assert set(result["predictors"]["own"]) == {"target_0"}
     assert set(result["evaluations"]) == set(fig4.VARIANTS)
     assert all(len(seeds) == 2 for seeds in result["evaluations"].values())
     claims = json.loads((out / "claims.json").read_text())

@@ -60,7 +60,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         )
         print((args.out / "claims.md").read_text())
         print(
-            f"{args.out}: fig4a.png, fig4b.png, fig4c.png, claims.md, claims.json, scores.md, fig4.json"
+            f"{args.out}: fig4a.png, fig4b.png, fig4c.png, claims.md, claims.json, scores.md, "
+            "predictors.md, fig4.json"
         )
         print(f"All-Needs' curve over the last quarter: {result['flattening']}")
         return 0

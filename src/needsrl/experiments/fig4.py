@@ -17,7 +17,10 @@ hyperparameters over the same seeds; then, from those runs:
   interval and verdict (:mod:`needsrl.experiments.claims`), and ``fig4.json`` with every
   number behind the figures.
 - **scores** ``scores.md``: per opponent of 4c, every variant's success and team return
-  over seeds and All-Needs minus each other variant (:mod:`needsrl.experiments.fig4_scores`).
+  over seeds and All-Needs minus each other variant, with a multiple-comparison correction
+  over them (:mod:`needsrl.experiments.fig4_scores`).
+- **predictors** ``predictors.md``: each robot's needs prediction error beside the error of
+  predicting the mean label (:mod:`needsrl.experiments.fig4_predictors`).
 
 Everything resumes: the sweep skips finished runs, and each run's evaluations and 4b panel
 are cached in ``RUN/fig4_eval.json`` and ``RUN/fig4b_frame.npz`` while the run (its final
@@ -44,6 +47,7 @@ from needsrl.experiments.claims import (
     sample_mean,
 )
 from needsrl.experiments.evaluate import evaluate_run
+from needsrl.experiments.fig4_predictors import predictor_errors, predictors_markdown
 from needsrl.experiments.fig4_scores import fig4_scores, scores_markdown
 from needsrl.experiments.records import counters, has_network
 from needsrl.experiments.stats import RATE, t_interval
@@ -101,10 +105,13 @@ def fig4_spec(
     )
 
 
-def read_curves(run: Path, metrics: list[str]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """``(env-steps, values)`` of each metric from a run's metrics log."""
+def read_curves(
+    run: Path, metrics: list[str], log: list[dict] | None = None
+) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """``(env-steps, values)`` of each metric from a run's metrics log (``log``: the log's
+    records, read already)."""
     points: dict[str, tuple[list, list]] = {m: ([], []) for m in metrics}
-    for rec in read_metrics(run):
+    for rec in read_metrics(run) if log is None else log:
         for m in metrics:
             if m in rec and np.isfinite(rec[m]):
                 points[m][0].append(rec["global_step"])
@@ -316,7 +323,8 @@ def run_fig4(
             "evaluations are cached); allowed with --no-train: a sweep with at least one "
             "finished run of every variant"
         )
-    read = {run: read_curves(run, list(CURVES.values())) for rs in runs.values() for run in rs}
+    logs = {run: read_metrics(run) for rs in runs.values() for run in rs}
+    read = {run: read_curves(run, list(CURVES.values()), log) for run, log in logs.items()}
     curves = {
         metric: {v: [read[run][metric] for run in rs] for v, rs in runs.items()}
         for metric in CURVES.values()
@@ -330,6 +338,7 @@ def run_fig4(
     plot_success(success, out / "fig4c.png")
     all_curve = curves[CURVES["against the learning target"]]["all"]
     scores = fig4_scores(evals, OPPONENTS)
+    predictors = predictor_errors({v: [logs[run] for run in rs] for v, rs in runs.items()})
     result = {
         "seeds": seeds,
         "runs": {v: [run.name for run in rs] for v, rs in runs.items()},
@@ -341,11 +350,13 @@ def run_fig4(
         "evaluations": evals,
         "claims": claims_json(claims),
         "scores": scores,
+        "predictors": predictors,
     }
     write_text_atomic(out / "fig4.json", json_text(result))
     write_text_atomic(out / "claims.json", json_text(claims_json(claims)))
     write_text_atomic(out / "claims.md", claims_markdown(claims) + "\n")
     write_text_atomic(out / "scores.md", scores_markdown(scores))
+    write_text_atomic(out / "predictors.md", predictors_markdown(predictors))
     return result
 
 

@@ -9,6 +9,12 @@ against but ``evasive``'s sparring worlds), every variant's mean success and tea
 with their 95% Student's t intervals over seeds, and All-Needs minus each other variant
 with Welch's interval (``stats.t_interval``). An interval that includes zero says the
 seeds cannot tell the two apart.
+
+The tables hold many such differences (opponents x metrics x variants), and at the 95%
+level about one in twenty excludes zero by chance alone. So each difference also carries
+Welch's p-value and its Benjamini-Hochberg q-value over the whole family (``stats.welch_p``,
+``stats.bh_q``), and the report names the smallest p and which differences, if any, keep
+q < 0.05.
 """
 
 from __future__ import annotations
@@ -16,7 +22,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from needsrl.experiments.stats import RATE, t_interval
+from needsrl.experiments.stats import RATE, bh_q, t_interval, welch_p
 
 LABELS = {"all": "All-Needs", "own": "Own-Needs", "others": "Others-Needs", "none": "None-Needs"}
 OPPONENT_LABELS = {"self": "its own learned target", "evasive": "`evasive`", "flee": "`flee`"}
@@ -53,8 +59,42 @@ def fig4_scores(evals: Evaluations, opponents: Sequence[str]) -> dict[str, Any]:
                     for v, x in values.items()
                     if v != "all"
                 },
+                "all_minus_p": {
+                    v: welch_p(values["all"], x) for v, x in values.items() if v != "all"
+                },
             }
+    # q over the whole family: every difference of every opponent and metric
+    family = [(o, m, v) for o in out for m in out[o] for v in out[o][m]["all_minus_p"]]
+    qs = bh_q([out[o][m]["all_minus_p"][v] for o, m, v in family])
+    for (o, m, v), q in zip(family, qs, strict=True):
+        out[o][m].setdefault("all_minus_q", {})[v] = q
     return out
+
+
+def comparisons_markdown(scores: Mapping[str, Any]) -> str:
+    """One paragraph on the family of differences: how many, the smallest p, and those
+    that keep q < 0.05 after the Benjamini-Hochberg correction."""
+    rows = [
+        (by_metric[m]["all_minus_p"][v], by_metric[m]["all_minus_q"][v], o, m, v)
+        for o, by_metric in scores.items()
+        for m in by_metric
+        for v in by_metric[m]["all_minus_p"]
+    ]
+    rows = [r for r in rows if r[0] == r[0]]  # NaN p: too few seeds or no spread
+    if not rows:
+        return "No difference above has a p-value (too few seeds or no spread).\n"
+    p, q, *smallest = min(rows)
+    kept = [_difference(*r[2:]) for r in sorted(rows) if r[1] < 0.05]
+    return (
+        f"**{len(rows)} differences** of All-Needs with another variant above (Welch). The "
+        f"smallest p: {p:.3f} ({_difference(*smallest)}; Benjamini-Hochberg q = {q:.2f}). "
+        f"Kept at q < 0.05 over the family: {'; '.join(kept) if kept else 'none'}.\n"
+    )
+
+
+def _difference(opponent: str, metric: str, variant: str) -> str:
+    against = OPPONENT_LABELS.get(opponent, opponent)
+    return f"{METRICS[metric][0]} against {against}, All-Needs minus {LABELS.get(variant, variant)}"
 
 
 def scores_markdown(scores: Mapping[str, Any]) -> str:
@@ -75,4 +115,4 @@ def scores_markdown(scores: Mapping[str, Any]) -> str:
                 cells.append("" if diff is None else _fmt(diff, digits))
             lines.append("| " + " | ".join(cells) + " |")
         lines.append("")
-    return "\n".join(lines).rstrip() + "\n"
+    return "\n".join(lines) + "\n" + comparisons_markdown(scores)

@@ -71,3 +71,26 @@ def mean_interval(
         return f.format(x.mean())
     mean, low, high = t_interval(x, bounds=bounds)
     return f"{f.format(mean)} [{f.format(low)}, {f.format(high)}]"
+
+
+def welch_p(x: Sequence[float], y: Sequence[float]) -> float:
+    """Welch's two-sided p-value of the difference of the means of ``x`` and ``y`` (NaN
+    where :func:`t_interval` gives no interval: a sample of one value, or no spread)."""
+    a, b = np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)
+    if min(len(a), len(b)) < 2 or (np.ptp(a) == 0 and np.ptp(b) == 0):
+        return float("nan")
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", "Precision loss", RuntimeWarning)
+        return float(stats.ttest_ind(a, b, equal_var=False).pvalue)
+
+
+def bh_q(pvalues: Sequence[float]) -> list[float]:
+    """The Benjamini-Hochberg q-value of each p-value of a family of comparisons
+    (``scipy.stats.false_discovery_control``); a NaN p is left out of the family and
+    stays NaN."""
+    p = np.asarray(pvalues, dtype=np.float64)
+    q = np.full_like(p, np.nan)
+    finite = np.isfinite(p)
+    if finite.any():
+        q[finite] = stats.false_discovery_control(p[finite])
+    return [float(v) for v in q]

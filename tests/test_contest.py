@@ -189,8 +189,9 @@ def test_cli_scores_scripted_pairs_and_runs_on_other_worlds(tiny_run, capsys):
     torch.set_num_threads(torch.get_num_threads())  # the CLI leaves the thread count as it was
 
 
-def test_bench_contest_scores_every_match_on_every_layout_family(tiny_run):
+def test_bench_contest_scores_every_match_on_every_layout_family(tiny_run, tmp_path):
     from needsrl.bench.contest_bench import LAYOUT_FAMILIES, contest_results
+    from needsrl.experiments.records import archive_run
 
     rows = contest_results(tiny_run, episodes=1)
     matches = {(r["match"], r["layouts"]) for r in rows}
@@ -206,6 +207,14 @@ def test_bench_contest_scores_every_match_on_every_layout_family(tiny_run):
     again = contest_results(linked, episodes=1)  # from the cache
     assert {(r["run"], r["group"]) for r in again} == {("renamed-s4", "renamed")}
     assert [r["team_return"] for r in again] == [r["team_return"] for r in rows]
+    # A record keeps the scores: scored again from it without the networks, under its name;
+    # a match it was not scored on (another episode count) needs them, and says so.
+    archive_run(tiny_run, tmp_path / "record-s0")
+    kept = contest_results(tmp_path / "record-s0", episodes=1)
+    assert [r["team_return"] for r in kept] == [r["team_return"] for r in rows]
+    assert {r["group"] for r in kept} == {"record"}
+    with pytest.raises(InputError, match="a run record .* keeps no networks"):
+        contest_results(tmp_path / "record-s0", episodes=2)
 
 
 def test_intervals_over_seeds_are_students_t():

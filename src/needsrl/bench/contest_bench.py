@@ -22,6 +22,7 @@ from typing import Any
 from needsrl.bench.env_bench import machine
 from needsrl.configs import apply_overrides, cached_json, to_dict
 from needsrl.experiments.evaluate import evaluate_run, evaluate_scripted, load_run
+from needsrl.experiments.records import CONTEST_FILE, counters
 from needsrl.experiments.stats import RATE, mean_interval
 
 LAYOUT_FAMILIES: dict[str, dict[str, Any]] = {
@@ -53,14 +54,16 @@ def _scripted(target: str, episodes: int, env: Any) -> dict[str, Any]:
 def contest_results(run: Path, episodes: int) -> list[dict[str, Any]]:
     """One row per match of one run: the learned side's and the scripted team's scores.
 
-    Kept in ``RUN/contest.json`` and reused while the run's checkpoint and ``episodes``
-    are the same, so scoring many runs can stop and go on.
+    Kept in ``RUN/contest.json`` and reused while the run's final env-steps and
+    ``episodes`` are the same, so scoring many runs can stop and go on. A run record keeps
+    the file (``records.CACHES``): a run scored before it was archived is scored again from
+    its record, without its networks.
     """
-    cfg, ckpt = load_run(run)
-    key = {"episodes": episodes, "env_steps": ckpt["counters"]["env_steps"], "version": 2}
-    cache = Path(run) / "contest.json"
+    key = {"episodes": episodes, "env_steps": counters(run)["env_steps"], "version": 2}
+    cache = Path(run) / CONTEST_FILE
 
     def compute() -> list[dict[str, Any]]:
+        cfg, _ = load_run(run)
         rows = []
         worlds = {TRAINING: {}} | LAYOUT_FAMILIES
         for world, overrides in worlds.items():

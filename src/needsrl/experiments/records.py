@@ -11,7 +11,7 @@ networks:
   without the machine's timings (``perf/*``): a third of the exact log's gzipped size, and
   nothing a figure reads changes beyond its 6th digit;
 - the experiments' per-run caches (``CACHES``: Fig. 4's evaluations and its 4b frame, the
-  baselines comparison's evaluations).
+  baselines comparison's evaluations, ``bench contest``'s scores).
 
 ``needsrl archive SWEEP --out DIR`` writes one per finished run of a sweep folder, beside
 the sweep's spec; ``needsrl restore DIR --into SWEEP`` copies them into a sweep folder on
@@ -34,9 +34,11 @@ from needsrl.configs import InputError, load_yaml, to_dict, write_atomic
 RECORD_FILE = "record.json"
 METRICS_GZ = "metrics.jsonl.gz"
 FIG4_CACHES = ("fig4_eval.json", "fig4b_frame.npz")
-CACHES = (*FIG4_CACHES, "baselines_eval.json")
+CONTEST_FILE = "contest.json"
+CACHES = (*FIG4_CACHES, "baselines_eval.json", CONTEST_FILE)
 """The per-run caches of the experiments that a record keeps (Fig. 4's evaluations and 4b
-frame; the baselines comparison's evaluations, ``baselines_scores.EVAL_FILE``)."""
+frame; the baselines comparison's evaluations, ``baselines_scores.EVAL_FILE``; the scores
+of ``needsrl bench contest``, ``CONTEST_FILE``)."""
 RECORD_FORMAT = 1
 """The layout of a record: records hold no networks, so a new needsrl version reads an old
 record while this stays the same (a checkpoint, by contrast, is tied to its version)."""

@@ -55,7 +55,10 @@ lane() {
   for s in 0 1 2 3 4; do
     for v in all own others none; do run 45 $fig4/sweep.yaml $fig4 "needs_mode=$v-s$s"; done
   done
-  for s in 0 1 2; do run 60 specs/occluded_selfplay.yaml results/occluded_selfplay "base-s$s"; done
+  for s in 0 1 2; do  # its run folders were lost to a machine's shutdown; its scores were kept
+    [ -e records/occluded_selfplay/contest-base-s$s.md ] ||
+      run 60 specs/occluded_selfplay.yaml results/occluded_selfplay "base-s$s"
+  done
   for s in 0 1 2; do baseline 8 "needsrl-s$s"; done
   for s in 0 1 2; do for m in ippo mappo; do baseline 20 "$m-s$s"; done; done
 }

@@ -27,6 +27,7 @@ from needsrl.interop.benchmarl_eval import (
     save_policies,
 )
 from needsrl.interop.benchmarl_task import TrackingTask, env_config, make_experiment
+from needsrl.training.config import TrainConfig
 
 MAX_STEPS = 10
 SETTINGS = {
@@ -189,7 +190,7 @@ def test_bad_saved_policies_and_groups_are_refused_by_name(trained, tmp_path):
     folder = tmp_path / "run"
     folder.mkdir()
     save_policies(exp, folder / baselines_scores.POLICY_FILE, {**saved, "env": SETTINGS["env"]})
-    with pytest.raises(InputError, match="trained with other settings \\(env: .*; n_envs: 2 -> 32"):
+    with pytest.raises(InputError, match="trained with other settings \\(env: .*; n_envs: 2 -> 10"):
         baselines_benchmarl.benchmarl_finished(folder, settings)
     save_policies(exp, folder / baselines_scores.POLICY_FILE, {**settings, "env_steps": 10})
     assert not baselines_benchmarl.benchmarl_finished(folder, settings)
@@ -198,6 +199,25 @@ def test_bad_saved_policies_and_groups_are_refused_by_name(trained, tmp_path):
         baselines_benchmarl.benchmarl_finished(folder, settings)
     save_policies(exp, folder / baselines_scores.POLICY_FILE, settings)
     assert baselines_benchmarl.benchmarl_finished(folder, settings)
+
+
+@pytest.mark.parametrize("method", ["ippo", "mappo"])
+def test_the_benchmarl_recipe_is_benchmarls_own_defaults_but_the_discount(method, tmp_path):
+    from benchmarl.algorithms import algorithm_config_registry
+    from benchmarl.experiment import ExperimentConfig
+
+    exp, algo = ExperimentConfig.get_from_yaml(), algorithm_config_registry[method].get_from_yaml()
+    recipe = baselines.BENCHMARL_RECIPE
+    assert recipe["frames_per_batch"] == exp.on_policy_collected_frames_per_batch
+    assert recipe["n_envs"] == exp.on_policy_n_envs_per_worker
+    assert recipe["algorithm_overrides"] == {"lmbda": algo.lmbda}
+    for name, value in recipe["experiment"].items():
+        assert value == (TrainConfig().gamma if name == "gamma" else getattr(exp, name)), name
+    assert exp.gamma != TrainConfig().gamma  # the one setting taken from needsrl
+    # make_experiment builds exactly that: the settings reach BenchMARL's config.
+    settings = baselines.benchmarl_settings(method, 0, 12_000)
+    built = make_experiment(**settings, folder=tmp_path).config
+    assert (built.on_policy_n_minibatch_iters, built.lr, built.gamma) == (45, 5e-5, 0.9)
 
 
 @pytest.mark.parametrize(

@@ -9,13 +9,18 @@ Design (the comparison's rules; ``baselines.md`` repeats them):
   ``evasive``, the scoring opponent, in a quarter of its worlds; BenchMARL's never meets
   it). BenchMARL: ``make_experiment("ippo" | "mappo", env={}, model="mlp")``, one group
   per robot, maps flattened; MAPPO's critics read the global state, IPPO's the observation.
-- **The same batch shape where BenchMARL allows it.** 3,200 env-steps per update (32 worlds
-  x 100 steps: needsrl's ``num_envs x rollout_steps``; BenchMARL's ``frames_per_batch`` and
-  ``n_envs``), 3 epochs of 4 minibatches of 800 steps, gamma 0.9, GAE lambda 0.95, learning
-  rate 1e-3 (needsrl's actor rate). Everything else is each library's own default (needsrl:
-  recurrent needs-guided networks, critic rate 1e-4, gradient clip 0.5; BenchMARL: a 256 x
-  256 tanh MLP, one rate for actor and critic, gradient clip 5, tanh-normal actions). No
-  method is tuned.
+- **Each library's own recipe, on the same task.** needsrl: its defaults (3,200
+  env-steps per update over 32 worlds, 3 epochs of 4 minibatches, GAE lambda 0.95, actor
+  rate 1e-3, critic 1e-4, gradient clip 0.5; recurrent needs-guided networks). BenchMARL:
+  its own on-policy defaults (``BENCHMARL_RECIPE``: 6,000 frames per batch over 10 worlds,
+  45 epochs of 400-frame minibatches, one rate 5e-5, GAE lambda 0.9, gradient clip 5, a 256
+  x 256 tanh MLP, tanh-normal actions). Shared: the world, the budget, and the discount,
+  0.9, the paper's for this task, so that every method optimises the same return. No
+  method is tuned. (Until 2026-12-22 BenchMARL ran at needsrl's batch shape and rate,
+  ``benchmarl_batch``; at that rate, 20x its own, both IPPO and MAPPO diverged to NaN
+  actions within 36 iterations, and at its own rate that shape gives it 12 optimiser steps
+  a batch where its recipe takes 675. ``needsrl bench libraries`` still times that shape,
+  where it measures stepping, not learning.)
 - **The same env-step budget per run** (``env_steps``, default 300,000: BenchMARL is
   several times slower per env-step on a 2-core machine), seeds 0, 1, 2 by default (at
   least 2: an interval needs two).
@@ -104,8 +109,21 @@ def benchmarl_batch(cfg: TrainConfig) -> dict[str, Any]:
     }
 
 
-BENCHMARL_BATCH = benchmarl_batch(TrainConfig())
-"""BenchMARL's settings matched to needsrl's TrainConfig defaults (see the module doc)."""
+BENCHMARL_RECIPE: dict[str, Any] = {
+    "frames_per_batch": 6000,
+    "n_envs": 10,
+    "experiment": {
+        "on_policy_n_minibatch_iters": 45,
+        "on_policy_minibatch_size": 400,
+        "gamma": TrainConfig().gamma,
+        "lr": 5e-5,
+    },
+    "algorithm_overrides": {"lmbda": 0.9},
+}
+"""BenchMARL's own on-policy defaults (its ``base_experiment.yaml``, ``ippo.yaml`` and
+``mappo.yaml``; a test checks them against the installed BenchMARL), but for the discount,
+needsrl's (see the module doc). Written out, so that a run's saved settings say what it was
+trained with, and a BenchMARL whose defaults changed is noticed."""
 QUICK_NEEDSRL = {**FIG4_QUICK, "num_envs": 2, "rollout_steps": 20}
 QUICK_ENV = {"max_steps": 20, "n_obstacles": 9}
 QUICK_BATCH = benchmarl_batch(apply_overrides(TrainConfig(), QUICK_NEEDSRL))
@@ -127,7 +145,7 @@ def needsrl_spec(env_steps: int, seeds: Sequence[int], quick: bool = False) -> S
 
 def benchmarl_settings(method: str, seed: int, env_steps: int, quick: bool = False) -> dict:
     """``make_experiment``'s keyword arguments of one BenchMARL run."""
-    batch = QUICK_BATCH if quick else BENCHMARL_BATCH
+    batch = QUICK_BATCH if quick else BENCHMARL_RECIPE
     env = dict(QUICK_ENV) if quick else {}
     return {
         "algorithm": method,

@@ -74,15 +74,15 @@ def verdict(stats: dict[str, dict[str, Any]], higher: bool = True) -> str:
     return f"best mean: {best}, " + "; ".join(parts) + "."
 
 
-def _batch(setting: dict[str, Any]) -> str:
-    """The shared batch shape, in words, from the BenchMARL settings (needsrl's match)."""
+def _recipe(setting: dict[str, Any]) -> str:
+    """BenchMARL's batch and optimiser settings of this comparison, in words."""
     b = setting["benchmarl"]
     frames, envs, exp = b["frames_per_batch"], b["n_envs"], b["experiment"]
     size = exp["on_policy_minibatch_size"]
     return (
         f"{frames:,} env-steps per update ({envs} worlds x {frames // envs} steps), "
-        f"{exp['on_policy_n_minibatch_iters']} epoch(s) of {frames // size} minibatches, gamma "
-        f"{exp['gamma']}, GAE lambda {b['algorithm_overrides']['lmbda']}, learning rate "
+        f"{exp['on_policy_n_minibatch_iters']} epoch(s) of {-(-frames // size)} minibatches, "
+        f"gamma {exp['gamma']}, GAE lambda {b['algorithm_overrides']['lmbda']}, learning rate "
         f"{exp['lr']:g}"
     )
 
@@ -98,8 +98,9 @@ def markdown(setting: dict[str, Any], summary: dict, final: dict, runs: dict) ->
         "The paper's setting for every method: every robot learns, the target too, and no "
         "scripted opponent trains anyone (needsrl: the default TrainConfig with "
         "sparring_fraction=0; BenchMARL: one group per robot, its default MLP on flattened "
-        "maps). The same batch shape: "
-        f"{_batch(setting)}; everything else each library's default, no method tuned.",
+        "maps). Each library's own recipe on the same world, budget and discount (needsrl: "
+        "its defaults; BenchMARL: its on-policy defaults, with needsrl's discount: "
+        f"{_recipe(setting)}); no method tuned.",
         "",
         f"Scores: each run's final networks (no checkpoint selection, for any method), "
         f"{setting['episodes']} episodes per opponent on needsrl's evaluation worlds "

@@ -38,13 +38,14 @@ run() {  # MINUTES SPEC OUT RUN_NAME
   $BIN/needsrl sweep "$2" --out "$3" --workers 1 --quiet --only "$4"
 }
 # A run of issue 11's comparison (`reproduce baselines`, its default budget: 300k
-# env-steps); a run the other lane trains is left to it. BenchMARL's runs took about 85
-# minutes a lane on TorchRL's wrapper per world (60 env-steps/s); on the task's batched
-# env (its default since 2026-12-22) about 8x less per batch, so 20 allows for its start-up
-# (not yet measured on a full run). needsrl's take about 8.
+# env-steps); a run the other lane trains is left to it. needsrl's take about 8 minutes a
+# lane; BenchMARL's, at its own recipe (675 optimiser steps a batch), about 75 (89 s per
+# 6,000-frame iteration with two lanes busy, 2026-12-22). A failed run is said and the lane
+# goes on.
 baseline() {  # MINUTES RUN_NAME
   fits "$1" || return 0
-  $BIN/needsrl reproduce baselines --out results/baselines --workers 1 --quiet --only "$2"
+  $BIN/needsrl reproduce baselines --out results/baselines --workers 1 --quiet --only "$2" ||
+    echo "queue: baseline $2 failed" >&2
 }
 # The order is what a session can finish, lowest issue first: issue 9's occluded runs at
 # GAE lambda 0.5 (finished and archived), Fig. 4 seed by seed (issue 10: every variant
@@ -60,7 +61,7 @@ lane() {
       run 60 specs/occluded_selfplay.yaml results/occluded_selfplay "base-s$s"
   done
   for s in 0 1 2; do baseline 8 "needsrl-s$s"; done
-  for s in 0 1 2; do for m in ippo mappo; do baseline 20 "$m-s$s"; done; done
+  for s in 0 1 2; do for m in ippo mappo; do baseline 75 "$m-s$s"; done; done
 }
 # Issue 9's scores of a sweep's finished runs, while their checkpoints exist (a record has
 # none): the contest (`bench contest`, the episodes of BENCHMARKS' tables) and each learned

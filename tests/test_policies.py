@@ -13,6 +13,9 @@ import numpy as np
 import pytest
 
 from needsrl import TARGET, TEAM, UAV, UGV, EnvConfig, make_env, make_vector_env
+from needsrl.configs import InputError
+from needsrl.env.vector import VectorTrackingEnv
+from needsrl.experiments.episodes import ScriptedTeam
 from needsrl.policies import (
     POLICIES,
     Evasive,
@@ -255,6 +258,33 @@ def test_greedy_pursuit_slows_to_d_star_in_the_same_scale():
     env.core.pos[0, 2] = [1.8, 1.8]
     fraction = np.hypot(1.8, 1.8) - env.config.uav.best_distance
     assert policy(env.world_state(), UAV) == pytest.approx([fraction, fraction])
+    env.close()
+
+
+def test_greedy_pursuit_stops_where_told_and_refuses_bad_stops():
+    env = _open_world([[0.0, 0.0], [-15.0, 10.0], [1.8, 1.8]])  # target 2.55 m from the UAV
+    d = np.hypot(1.8, 1.8)
+    state = env.world_state()
+    # d* = 2 m: 0.55 of full speed; told 1 m: full speed; told 3 m: backing off.
+    assert GreedyPursuit()(state, UAV) == pytest.approx([d - 2.0] * 2)
+    assert GreedyPursuit(stop={UAV: 1.0})(state, UAV) == pytest.approx([1.0, 1.0])
+    assert GreedyPursuit(stop={UAV: 3.0})(state, UAV) == pytest.approx([d - 3.0] * 2)
+    # The UGV, not named, keeps its own d*.
+    assert GreedyPursuit(stop={UAV: 0.0})(state, UGV) == pytest.approx(GreedyPursuit()(state, UGV))
+    env.close()
+    for bad in ({UAV: -1.0}, {"target_0": 1.0}, {UAV: float("nan")}):
+        with pytest.raises(InputError, match="stop: got"):
+            GreedyPursuit(stop=bad)
+
+
+def test_a_scripted_team_of_a_policy_instance_gives_each_world_its_own_copy():
+    env = VectorTrackingEnv(EnvConfig(n_obstacles=9), 3, target_policy="evasive", autoreset=False)
+    policy = GreedyPursuit(stop={UAV: 1.0})
+    team = ScriptedTeam(policy)
+    team.reset(env, 0)
+    copies = {id(p) for p in team.policies.values()}
+    assert len(copies) == 6 and id(policy) not in copies
+    assert all(p.stop == {UAV: 1.0} for p in team.policies.values())
     env.close()
 
 

@@ -21,7 +21,7 @@ from needsrl.agents.networks import LSTMState
 from needsrl.agents.runtime import Decision, NeedsAgents, to_torch
 from needsrl.configs import InputError
 from needsrl.env.vector import VectorTrackingEnv
-from needsrl.policies import make_policy, reset_policy
+from needsrl.policies import Policy, make_policy, reset_policy
 from needsrl.world.config import TEAM
 
 
@@ -69,9 +69,10 @@ class NetworkActor:
 
 
 class ScriptedTeam:
-    """UAV and UGV driven by a scripted policy name, ``random`` (uniform) or ``static``."""
+    """UAV and UGV driven by a scripted policy (a name, or a policy instance, copied for
+    each world), ``random`` (uniform) or ``static``."""
 
-    def __init__(self, team: str) -> None:
+    def __init__(self, team: str | Policy) -> None:
         self.team = team
         self.env: VectorTrackingEnv | None = None
         self.policies: dict[tuple[int, str], Any] = {}
@@ -81,7 +82,9 @@ class ScriptedTeam:
         self.env, self.rng = env, np.random.default_rng(seed)
         if self.team in ("random", "static"):
             return
-        self.policies = {(b, a): make_policy(self.team) for b in range(env.num_envs) for a in TEAM}
+        self.policies = {
+            (b, a): make_policy(self.team, fresh=True) for b in range(env.num_envs) for a in TEAM
+        }
         for (b, _), policy in self.policies.items():
             reset_policy(policy, np.random.default_rng(seed + b))
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import copy
 import types
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from typing import Protocol
 
 import numpy as np
@@ -233,11 +233,19 @@ class GreedyPursuit:
     on a diagonal) to 0 at ``d*`` over ``slow_down`` metres.
     When an obstacle of the robot's layer blocks the straight line, it follows a
     :class:`CostField` to the target, replanned once the target moved ``replan`` m.
+    ``stop``: where a robot stops instead of its d*, in metres, by agent id (the others
+    stop at d*); for measuring what another distance buys, the rewards keep d*.
     """
 
-    def __init__(self, slow_down: float = 1.0, replan: float = 1.0) -> None:
+    def __init__(
+        self, slow_down: float = 1.0, replan: float = 1.0, stop: Mapping[str, float] | None = None
+    ) -> None:
         self.slow_down = slow_down
         self.replan = replan
+        self.stop = dict(stop or {})
+        bad = {a: d for a, d in self.stop.items() if a not in TEAM or not d >= 0}
+        if bad:
+            raise InputError(f"stop: got {bad}; allowed: distances >= 0 keyed by {TEAM}")
         self.fields = _Fields()
 
     def reset(self, rng: np.random.Generator) -> None:
@@ -257,7 +265,8 @@ class GreedyPursuit:
         delta = goal - state.positions[agent]
         d = float(np.hypot(*delta))
         # Fraction of full speed, in action units: the ramp to d* keeps the per-axis scale.
-        speed = float(np.clip((d - robot.best_distance) / self.slow_down, -1, 1))
+        stop = self.stop.get(agent, robot.best_distance)
+        speed = float(np.clip((d - stop) / self.slow_down, -1, 1))
         if speed > 0 and _blocked(state, agent, goal):
             # An obstacle of its layer in the way: follow the path around it instead.
             field = self.fields.get(state, agent, goal, tolerance=self.replan)

@@ -39,9 +39,10 @@ run() {  # MINUTES SPEC OUT RUN_NAME
 }
 # A run of issue 11's comparison (`reproduce baselines`, its default budget: 300k
 # env-steps); a run the other lane trains is left to it. needsrl's take about 8 minutes a
-# lane; BenchMARL's, at its own recipe (675 optimiser steps a batch), about 75 (89 s per
-# 6,000-frame iteration with two lanes busy, 2026-12-22). A failed run is said and the lane
-# goes on.
+# lane; BenchMARL's, at its own recipe (675 optimiser steps a batch, 50 iterations of 6,000
+# frames), with two lanes busy on 2026-12-22: IPPO about 135 s an iteration (its critics
+# read the flattened maps), MAPPO about 95 (its critic reads the state). A failed run is
+# said and the lane goes on.
 baseline() {  # MINUTES RUN_NAME
   fits "$1" || return 0
   $BIN/needsrl reproduce baselines --out results/baselines --workers 1 --quiet --only "$2" ||
@@ -61,7 +62,7 @@ lane() {
       run 60 specs/occluded_selfplay.yaml results/occluded_selfplay "base-s$s"
   done
   for s in 0 1 2; do baseline 8 "needsrl-s$s"; done
-  for s in 0 1 2; do for m in ippo mappo; do baseline 75 "$m-s$s"; done; done
+  for s in 0 1 2; do baseline 115 "ippo-s$s"; baseline 85 "mappo-s$s"; done
 }
 # Issue 9's scores of a sweep's finished runs, while their checkpoints exist (a record has
 # none): the contest (`bench contest`, the episodes of BENCHMARKS' tables) and each learned

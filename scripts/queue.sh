@@ -45,8 +45,11 @@ run() {  # MINUTES SPEC OUT RUN_NAME
 # said and the lane goes on.
 baseline() {  # MINUTES RUN_NAME
   fits "$1" || return 0
-  $BIN/needsrl reproduce baselines --out results/baselines --workers 1 --quiet --only "$2" ||
-    echo "queue: baseline $2 failed" >&2
+  if $BIN/needsrl reproduce baselines --out results/baselines --workers 1 --quiet --only "$2"
+  then  # kept at once: a machine's shutdown takes every run folder with it
+    $BIN/needsrl archive results/baselines --out records/baselines || echo "queue: archive failed" >&2
+  else echo "queue: baseline $2 failed" >&2
+  fi
 }
 # The order is what a session can finish, lowest issue first: issue 9's occluded runs at
 # GAE lambda 0.5 (finished and archived), Fig. 4 seed by seed (issue 10: every variant

@@ -14,28 +14,26 @@ cd "$(dirname "$0")/.."
 BIN=${BIN:-.venv/bin}
 STOP=results/queue.stop
 rm -f "$STOP"
-fig4=results/fig4/runs
 # The runs finished in earlier sessions come back from their records (committed in
-# records/NAME), as finished runs.
-for name in fig4 occluded_lambda occluded_selfplay baselines; do
-  into=results/$name; [ "$name" != fig4 ] || into=$fig4
+# records/NAME), as finished runs. Fig. 4, occluded_lambda and occluded_selfplay are
+# complete (their records hold every score); only the runs below are still to train.
+for name in occluded_long baselines; do
+  into=results/$name
   [ ! -e records/$name/sweep.yaml ] && [ ! -e records/$name/needsrl/sweep.yaml ] &&
     [ ! -d records/$name/benchmarl ] || $BIN/needsrl restore records/$name --into $into
 done
-# Fig. 4's spec, as `reproduce fig4` writes it, so that the lanes can take its runs in an
-# order of their own before the pipeline itself runs.
-$BIN/python -c "
-from needsrl.configs import save_yaml; from needsrl.experiments.fig4 import fig4_spec
-from pathlib import Path; Path('$fig4').mkdir(parents=True, exist_ok=True)
-p = Path('$fig4/sweep.yaml'); p.exists() or save_yaml(fig4_spec(2_000_000, 5), p)"
 # One run per step (a sweep of one name): a finished run, or one that the other lane holds
 # (each run's folder is locked while it trains), returns at once.
 fits() {  # MINUTES: whether a run of about that long still ends before END
   [ ! -e "$STOP" ] && { [ -z "${END:-}" ] || [ $(($(date +%s) + $1 * 60)) -lt "$END" ]; }
 }
-run() {  # MINUTES SPEC OUT RUN_NAME
+run() {  # MINUTES SPEC OUT RUN_NAME: the run, then its scores and records at once (a
+  # machine's shutdown takes every run folder with it, checkpoints included)
   fits "$1" || return 0
-  $BIN/needsrl sweep "$2" --out "$3" --workers 1 --quiet --only "$4"
+  $BIN/needsrl sweep "$2" --out "$3" --workers 1 --quiet --only "$4" || return 0
+  local name; name=$(basename "$3")
+  score_contest "$name" || echo "queue: scoring $name failed" >&2
+  $BIN/needsrl archive "$3" --out "records/$name" || echo "queue: archive $name failed" >&2
 }
 # A run of issue 11's comparison (`reproduce baselines`, its default budget: 300k
 # env-steps); a run the other lane trains is left to it. needsrl's take about 8 minutes a
@@ -52,18 +50,9 @@ baseline() {  # MINUTES RUN_NAME
   fi
 }
 # The order is what a session can finish, lowest issue first: issue 9's occluded runs at
-# GAE lambda 0.5 (finished and archived), Fig. 4 seed by seed (issue 10: every variant
-# gains seeds at the same pace), issue 9's self-play where a target can hide (about an
-# hour a run in occluded), then issue 11's comparison.
+# twice the budget (about two hours a run in occluded), then issue 11's comparison.
 lane() {
-  for s in 0 1 2; do run 50 specs/occluded_lambda.yaml results/occluded_lambda "base-s$s"; done
-  for s in 0 1 2 3 4; do
-    for v in all own others none; do run 45 $fig4/sweep.yaml $fig4 "needs_mode=$v-s$s"; done
-  done
-  for s in 0 1 2; do  # its run folders were lost to a machine's shutdown; its scores were kept
-    [ -e records/occluded_selfplay/contest-base-s$s.md ] ||
-      run 60 specs/occluded_selfplay.yaml results/occluded_selfplay "base-s$s"
-  done
+  for s in 0 1 2; do run 120 specs/occluded_long.yaml results/occluded_long "base-s$s"; done
   for s in 0 1 2; do baseline 8 "needsrl-s$s"; done
   for s in 0 1 2; do baseline 115 "ippo-s$s"; baseline 85 "mappo-s$s"; done
 }
@@ -90,27 +79,22 @@ print(' '.join(str(d / r.name) for r in plan(load_spec(d / 'sweep.yaml'))
 keep() {  # FILE COMMAND...: COMMAND's output in FILE, unless FILE is there already
   local f=$1; shift
   [ ! -e "$f" ] || return 0
-  if "$@" > "$f.tmp"; then mv "$f.tmp" "$f"; else echo "queue: $* failed" >&2; rm -f "$f.tmp"; fi
+  local tmp="$f.tmp.$BASHPID"  # one per lane: both may score the same run
+  if "$@" > "$tmp"; then mv "$tmp" "$f"; else echo "queue: $* failed" >&2; rm -f "$tmp"; fi
 }
 lane &
 lane1=$!
 sleep 120  # by then lane 1 holds its run: this lane takes the next one
 lane
 wait $lane1
-# The lanes are done (or END is near): record what finished, so that committing
-# records/ is all that is left before the session ends. Fig. 4's evaluations are cached
-# first (`--no-train`; it refuses to draw while a variant has no finished run, which is
-# no failure here). Stopped by the stop file, the queue records nothing: do it by hand.
+# The lanes are done (or END is near). Each run was recorded as it finished; once more,
+# in case a step was cut short. Stopped by the stop file, the queue records nothing.
 [ ! -e "$STOP" ] || exit 0
-$BIN/needsrl reproduce fig4 --out results/fig4 --no-train --quiet || true
-$BIN/needsrl archive $fig4 --out records/fig4
-for name in occluded_lambda occluded_selfplay; do
-  [ ! -e results/$name/sweep.yaml ] || { score_contest $name; $BIN/needsrl archive results/$name --out records/$name; }
-done
+if [ -e results/occluded_long/sweep.yaml ]; then
+  score_contest occluded_long
+  $BIN/needsrl archive results/occluded_long --out records/occluded_long
+fi
 if [ -d results/baselines ]; then  # evaluates the finished runs; the report once all are in
   $BIN/needsrl reproduce baselines --out results/baselines --no-train --quiet || true
   $BIN/needsrl archive results/baselines --out records/baselines
 fi
-# Once every run is finished, the full pipeline:
-#   needsrl reproduce fig4 --out results/fig4 --workers 2
-#   needsrl reproduce fig3 --out results/fig3 --sweep results/fig4

@@ -343,6 +343,23 @@ def test_a_comparison_trained_in_parts_on_two_machines_reports_from_records(
     assert main([*args, "--out", str(first), *only]) == 0
     assert "4 of 6 runs finished" in capfd.readouterr().out
     assert not (first / "baselines.json").exists()  # the report waits for every run
+    assert not (first / "progress.md").exists()  # --only: another lane may hold the rest
+    # Without --only: the finished runs' scores, a row a run, until the report is written.
+    monkeypatch.setattr(baselines, "train_benchmarl", lambda *a: pytest.fail("trained"))
+    assert main([*args, "--out", str(first), "--no-train"]) == 0
+    console = capfd.readouterr().out
+    assert "4 of 6 runs finished" in console and "progress.md" in console
+    rows = {
+        line.split(" | ")[0][2:]: line.split(" | ")
+        for line in (first / "progress.md").read_text().splitlines()
+        if line.startswith("| ") and "-s" in line.split(" | ")[0]
+    }
+    assert sorted(rows) == ["ippo-s0", "ippo-s1", "mappo-s0", "needsrl-s0"]
+    cached = json.loads((first / "benchmarl/ippo-s1" / baselines_scores.EVAL_FILE).read_text())
+    evasive = cached["record"]["evaluations"]["evasive"]
+    assert rows["ippo-s1"][3] == f"{evasive['success_rate']:.2f} / {evasive['team_return']:.1f}"
+    assert "waits for mappo-s1, needsrl-s1" in (first / "progress.md").read_text()
+    monkeypatch.undo()
     # Stopped between training and scoring: a record of it could never be scored.
     (first / "benchmarl" / "mappo-s0" / baselines_scores.EVAL_FILE).unlink()
     assert main(["archive", str(first), "--out", str(records)]) == 0
@@ -357,6 +374,8 @@ def test_a_comparison_trained_in_parts_on_two_machines_reports_from_records(
     (second / "benchmarl" / "ippo-s0" / "stale").write_text("")
     assert main(["restore", str(records), "--into", str(second)]) == 0
     assert not (second / "benchmarl" / "ippo-s0" / "stale").exists()
+    assert main([*args, "--out", str(second), "--no-train"]) == 0
+    assert "| ippo-s1 |" in (second / "progress.md").read_text()  # scored from its record
     trained = []
     real = baselines.train_benchmarl
     monkeypatch.setattr(baselines, "train_benchmarl", lambda *a: trained.append(a[0]) or real(*a))
@@ -364,6 +383,7 @@ def test_a_comparison_trained_in_parts_on_two_machines_reports_from_records(
     assert sorted(Path(t).name for t in trained) == ["mappo-s0", "mappo-s1"]
     assert not (second / "needsrl" / "base-s0" / "checkpoint.pt").exists()  # still a record
     result = json.loads((second / "baselines.json").read_text())
+    assert not (second / "progress.md").exists()  # superseded by the report
     for m, s, folder in [("ippo", 1, "benchmarl/ippo-s1"), ("needsrl", 0, "needsrl/base-s0")]:
         cached = json.loads((first / folder / baselines_scores.EVAL_FILE).read_text())["record"]
         assert result["runs"][m][s]["evaluations"] == cached["evaluations"], folder

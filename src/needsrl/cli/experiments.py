@@ -129,6 +129,8 @@ def cmd_baselines(args: argparse.Namespace) -> int:
         done, missing = len(result["finished"]), result["missing"]
         wait = f"the report waits for {', '.join(missing)}" if missing else "every run is in"
         print(f"{args.out}: {done} of {done + len(missing)} runs finished; {wait}")
+        if missing and not args.only and done:
+            print(f"The finished runs' scores: {args.out / 'progress.md'}")
         if not missing:
             print("The report: the same command with --no-train instead of --only.")
         return 0

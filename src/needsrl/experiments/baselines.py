@@ -222,6 +222,18 @@ def run_names(seeds: Sequence[int]) -> dict[tuple[str, int], str]:
     return {(m, s): f"{m}-s{s}" for m in METHODS for s in seeds}
 
 
+def _curve(
+    run: tuple[str, int], needsrl_runs: dict[int, Path], folders: dict[tuple[str, int], Path]
+) -> tuple[Any, Any]:
+    """One run's team return per episode against env-steps, as trained."""
+    from needsrl.experiments.baselines_records import benchmarl_curve
+
+    method, seed = run
+    if method == "needsrl":
+        return read_curves(needsrl_runs[seed], ["charts/team_return"])["charts/team_return"]
+    return benchmarl_curve(folders[run])
+
+
 def run_baselines(
     out: str | Path,
     env_steps: int = DEFAULT_ENV_STEPS,
@@ -235,14 +247,15 @@ def run_baselines(
 ) -> dict[str, Any]:
     """Train every (method, seed) run not finished under ``out`` (or only those named by a
     pattern of ``only``; none if not ``train``), evaluate the finished ones, and once every
-    run has finished write ``baselines.md``, ``baselines.json`` and ``curves.png`` there.
+    run has finished write ``baselines.md``, ``baselines.json`` and ``curves.png`` there
+    (until then, a call without ``only`` writes ``progress.md``: every finished run's
+    scores, a row a run, with no statistics over seeds).
 
     Returns the JSON's numbers; with ``only``, or while runs are missing, ``{"finished":
     names, "missing": names}`` instead (and with ``only`` only the chosen runs are
     evaluated): so a comparison can be trained a few runs at a time, on several machines
     or sessions (its finished runs kept by ``needsrl archive``, :mod:`baselines_records`),
     and reported by a last call without ``only``."""
-    from needsrl.experiments.baselines_records import benchmarl_curve
     from needsrl.experiments.baselines_report import write_report
 
     _check_args(env_steps, seeds, workers, episodes)
@@ -300,18 +313,22 @@ def run_baselines(
     ]
     records = run_jobs(evals, workers, progress=False)  # cached in each run's folder
     if only or len(finished) < len(names):
+        if not only and finished:  # what is in so far, a row a run: no statistics yet
+            from needsrl.experiments.baselines_report import write_progress
+
+            done = sorted(finished, key=lambda k: (METHODS.index(k[0]), k[1]))
+            write_progress(
+                out,
+                {names[k]: records[f"{k[0]} {k[1]}"] for k in done},
+                {names[k]: _curve(k, needsrl_runs, folders) for k in done},
+                sorted(names[k] for k in set(names) - finished),
+            )
         return {
             "finished": sorted(names[k] for k in finished),
             "missing": sorted(names[k] for k in set(names) - finished),
         }
     runs = {m: [records[f"{m} {s}"] for s in seeds] for m in METHODS}
-    curves = {
-        "needsrl": [
-            read_curves(r, ["charts/team_return"])["charts/team_return"]
-            for r in needsrl_runs.values()
-        ]
-    }
-    curves.update({m: [benchmarl_curve(folders[m, s]) for s in seeds] for m in BENCHMARL_METHODS})
+    curves = {m: [_curve((m, s), needsrl_runs, folders) for s in seeds] for m in METHODS}
     paths = {"needsrl": [str(r) for r in needsrl_runs.values()]}
     paths.update({m: [str(folders[m, s]) for s in seeds] for m in BENCHMARL_METHODS})
     setting = {

@@ -1,6 +1,7 @@
 """The report of ``needsrl reproduce baselines``: ``baselines.md``, ``baselines.json`` and
 ``curves.png`` from the runs' evaluations and learning curves (see
-:mod:`needsrl.experiments.baselines` for the comparison's rules)."""
+:mod:`needsrl.experiments.baselines` for the comparison's rules), and ``progress.md``, the
+finished runs' scores while some are still missing."""
 
 from __future__ import annotations
 
@@ -23,6 +24,7 @@ LABELS = {
     "mappo": "BenchMARL MAPPO",
 }
 METRICS = ("success_rate", "tracked_fraction", "team_return")
+PROGRESS_FILE = "progress.md"
 Curve = tuple[np.ndarray, np.ndarray]
 
 
@@ -211,7 +213,43 @@ def write_report(
     }
     write_text_atomic(out / "baselines.json", json_text(result))
     write_text_atomic(out / "baselines.md", markdown(setting, summary, final, runs))
+    (out / PROGRESS_FILE).unlink(missing_ok=True)  # superseded by the report
     return result
+
+
+def write_progress(
+    out: Path, runs: dict[str, dict], curves: dict[str, Curve], missing: list[str]
+) -> None:
+    """``progress.md``: every finished run's scores and the end of its learning curve, a
+    row a run (``runs`` and ``curves`` keyed by run name, ``METHOD-sSEED``), and the runs
+    the report still waits for. No means or intervals: those wait for every seed."""
+    head = " | ".join(f"vs {t}" for t in TARGETS)
+    lines = [
+        "# needsrl against BenchMARL's IPPO and MAPPO: the runs finished so far",
+        "",
+        f"{len(runs)} of {len(runs) + len(missing)} runs finished; the report "
+        f"(`baselines.md`, means and intervals over seeds) waits for {', '.join(missing)}.",
+        "",
+        "Each run's final networks, mean actions, on needsrl's evaluation worlds (seeds from "
+        f"{EVAL_SEED:,}). Team: success / team return against each scripted target. Target: "
+        f"the {TEAM} team's success / the target's return against it (lower success: the "
+        "target evades better). Training: the mean team return of the last 10% of its "
+        "learning curve, against its own learning target.",
+        "",
+        f"| run | env-steps | minutes | {head} | target vs {TEAM} | training |",
+        "|---|---:|---:|" + "---:|" * (len(TARGETS) + 2),
+    ]
+    for name, record in runs.items():
+        ev = record["evaluations"]
+        team = " | ".join(
+            f"{ev[t]['success_rate']:.2f} / {ev[t]['team_return']:.1f}" for t in TARGETS
+        )
+        lines.append(
+            f"| {name} | {record['env_steps']:,} | {record['train_minutes']:.0f} | {team} | "
+            f"{ev[TEAM]['success_rate']:.2f} / {ev[TEAM]['target_return']:.1f} | "
+            f"{final_return(curves[name][1]):.1f} |"
+        )
+    write_text_atomic(out / PROGRESS_FILE, "\n".join(lines) + "\n")
 
 
 def _method_rows(cells: dict[str, dict[str, Any]], returns: str) -> list[str]:

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The long runs behind issues 9, 10 and 11; each step resumes where it stopped.
+# The long runs behind issues 9 and 11; each step resumes where it stopped.
 # Start it detached so that Ctrl-C reaches its process group:
 #   END=$(date -d '+150 min' +%s) setsid nohup scripts/queue.sh > queue.log 2>&1 &
 # END (epoch seconds, optional): every run must be finished by then; a lane starts no run
@@ -27,45 +27,56 @@ done
 fits() {  # MINUTES: whether a run of about that long still ends before END
   [ ! -e "$STOP" ] && { [ -z "${END:-}" ] || [ $(($(date +%s) + $1 * 60)) -lt "$END" ]; }
 }
-run() {  # MINUTES SPEC OUT RUN_NAME: the run, then its scores and records at once (a
-  # machine's shutdown takes every run folder with it, checkpoints included)
+run() {  # MINUTES SPEC OUT RUN_NAME: the run, then at once its record, its scores and its
+  # record again (a machine's shutdown takes every run folder with it, checkpoints too).
+  # MINUTES covers the scoring (about 10 minutes in occluded).
   fits "$1" || return 0
   $BIN/needsrl sweep "$2" --out "$3" --workers 1 --quiet --only "$4" || return 0
+  [ ! -e "$STOP" ] || return 0  # stopped mid-run: nothing finished to keep
   local name; name=$(basename "$3")
-  score_contest "$name" || echo "queue: scoring $name failed" >&2
-  $BIN/needsrl archive "$3" --out "records/$name" || echo "queue: archive $name failed" >&2
+  record "$3" "records/$name"
+  score_contest "$name" "$4" || echo "queue: scoring $name/$4 failed" >&2
+  record "$3" "records/$name"
+}
+record() {  # OUT RECORDS: `needsrl archive`, one lane at a time (both may keep one sweep)
+  flock "$2.lock" $BIN/needsrl archive "$1" --out "$2" || echo "queue: archive $1 failed" >&2
 }
 # A run of issue 11's comparison (`reproduce baselines`, its default budget: 300k
 # env-steps); a run the other lane trains is left to it. needsrl's take about 8 minutes a
 # lane; BenchMARL's, at its own recipe (675 optimiser steps a batch, 50 iterations of 6,000
-# frames), with two lanes busy on 2026-12-22: IPPO about 135 s an iteration (its critics
-# read the flattened maps), MAPPO about 95 (its critic reads the state). A failed run is
-# said and the lane goes on.
+# frames), with two lanes busy on 2026-12-22: IPPO about 122-135 s an iteration (its
+# critics read the flattened maps), MAPPO about 90-105 (its critic reads the state); then
+# 100 evaluation episodes per opponent. A failed run is said and the lane goes on.
 baseline() {  # MINUTES RUN_NAME
   fits "$1" || return 0
   if $BIN/needsrl reproduce baselines --out results/baselines --workers 1 --quiet --only "$2"
-  then  # kept at once: a machine's shutdown takes every run folder with it
-    $BIN/needsrl archive results/baselines --out records/baselines || echo "queue: archive failed" >&2
+  then record results/baselines records/baselines  # kept at once
   else echo "queue: baseline $2 failed" >&2
   fi
 }
 # The order is what a session can finish, lowest issue first: issue 9's occluded runs at
-# twice the budget (about two hours a run in occluded), then issue 11's comparison.
+# twice the budget (95-120 minutes a run in occluded, then its scoring), then issue 11's
+# comparison.
 lane() {
-  for s in 0 1 2; do run 120 specs/occluded_long.yaml results/occluded_long "base-s$s"; done
+  for s in 0 1 2; do run 130 specs/occluded_long.yaml results/occluded_long "base-s$s"; done
   for s in 0 1 2; do baseline 8 "needsrl-s$s"; done
-  for s in 0 1 2; do baseline 115 "ippo-s$s"; baseline 85 "mappo-s$s"; done
+  for s in 0 1 2; do baseline 125 "ippo-s$s"; baseline 95 "mappo-s$s"; done
 }
 # Issue 9's scores of a sweep's finished runs, while their checkpoints exist (a record has
 # none): the contest (`bench contest`, the episodes of BENCHMARKS' tables) and each learned
 # target against `greedy_pursuit`, kept in records/NAME beside the runs' records.
-score_contest() {  # NAME
+score_contest() {  # NAME [RUN_NAME]: every finished run of the sweep, or only RUN_NAME
   local out=records/$1 runs
-  runs=$($BIN/python -c "
-from pathlib import Path; from needsrl.experiments.sweep import load_spec, plan, run_status
-d = Path('results/$1')
-print(' '.join(str(d / r.name) for r in plan(load_spec(d / 'sweep.yaml'))
-               if (d / r.name / 'checkpoint.pt').exists() and run_status(d / r.name, r.config)[1]))")
+  runs=$($BIN/python - "$1" "${2:-}" <<'PY'
+import sys
+from pathlib import Path
+from needsrl.experiments.sweep import load_spec, plan, run_status
+d, only = Path("results") / sys.argv[1], sys.argv[2]
+print(" ".join(str(d / r.name) for r in plan(load_spec(d / "sweep.yaml"))
+               if (not only or r.name == only) and (d / r.name / "checkpoint.pt").exists()
+               and run_status(d / r.name, r.config)[1]))
+PY
+  ) || return 1
   [ -n "$runs" ] || return 0
   mkdir -p "$out"
   for run in $runs; do  # each file is written once, whole (tmp, then mv); a failure is said
@@ -88,13 +99,13 @@ sleep 120  # by then lane 1 holds its run: this lane takes the next one
 lane
 wait $lane1
 # The lanes are done (or END is near). Each run was recorded as it finished; once more,
-# in case a step was cut short. Stopped by the stop file, the queue records nothing.
+# in case a step was cut short. Stopped by the stop file, the queue ends here.
 [ ! -e "$STOP" ] || exit 0
 if [ -e results/occluded_long/sweep.yaml ]; then
-  score_contest occluded_long
-  $BIN/needsrl archive results/occluded_long --out records/occluded_long
+  score_contest occluded_long || echo "queue: scoring occluded_long failed" >&2
+  record results/occluded_long records/occluded_long
 fi
-if [ -d results/baselines ]; then  # evaluates the finished runs; the report once all are in
+if [ -d results/baselines ]; then  # evaluates the finished runs: progress.md, or the report
   $BIN/needsrl reproduce baselines --out results/baselines --no-train --quiet || true
-  $BIN/needsrl archive results/baselines --out records/baselines
+  record results/baselines records/baselines
 fi

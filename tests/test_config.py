@@ -155,3 +155,21 @@ def test_json_text_writes_an_undefined_interval_as_null():
     text = json_text(value)
     assert "NaN" not in text and "Infinity" not in text
     assert json.loads(text) == {"low": None, "high": None, "rows": [1.5, [None, 2]]}
+
+
+def test_an_atomic_write_that_fails_leaves_the_old_file_and_no_temporary(tmp_path):
+    from needsrl.configs import write_atomic, write_text_atomic
+
+    path = tmp_path / "record.json"
+    write_text_atomic(path, "old")
+
+    def torn(f):
+        f.write("half")
+        raise KeyboardInterrupt  # killed mid-write
+
+    with pytest.raises(KeyboardInterrupt):
+        write_atomic(path, torn, "w")
+    assert path.read_text() == "old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["record.json"]
+    write_text_atomic(path, "new")
+    assert path.read_text() == "new" and len(list(tmp_path.iterdir())) == 1

@@ -281,14 +281,20 @@ def write_text_atomic(path: str | Path, text: str) -> None:
 
 def write_atomic(path: str | Path, write: Callable[[IO], Any], mode: str = "wb") -> None:
     """``write(f)`` into a temporary file beside ``path``, fsync, then rename it to ``path``:
-    a reader, a run killed mid-write or a power loss never leaves half a file."""
+    a reader, a run killed mid-write or a power loss never leaves half a file. The
+    temporary file is the writing process's own, so two processes writing the same file
+    (two queue lanes archiving one sweep) each rename a whole file, the last one winning."""
     path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, mode) as f:
-        write(f)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
+    try:
+        with open(tmp, mode) as f:
+            write(f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 def cached_json(path: str | Path, key: Any, compute: Callable[[], Any], field: str) -> Any:

@@ -8,9 +8,7 @@ from __future__ import annotations
 
 import argparse
 
-from needsrl.env.vector import VectorTrackingEnv
-from needsrl.experiments.episodes import ScriptedTeam, play_episodes
-from needsrl.experiments.evaluate import EVAL_SEED
+from needsrl.experiments.evaluate import EVAL_SEED, evaluate_scripted
 from needsrl.policies.scripted import GreedyPursuit
 from needsrl.world.config import SCENARIOS, UAV, EnvConfig
 
@@ -22,18 +20,13 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=100)
     args = parser.parse_args()
     print(f"`greedy_pursuit` vs `evasive`, {args.scenario}, {args.episodes} evaluation episodes")
-    print("(seeds from 1,000,000); the UAV stops at STOP m, the UGV at its d*.\n")
+    print(f"(seeds from {EVAL_SEED:,}); the UAV stops at STOP m, the UGV at its d*.\n")
     print("| UAV stops at | success | team return | UAV / UGV return | UAV sees the target |")
     print("|---:|---:|---:|---:|---:|")
     for stop in args.stops:
-        env = VectorTrackingEnv(
-            EnvConfig.preset(args.scenario), 25, target_policy="evasive", autoreset=False
-        )
-        try:
-            team = ScriptedTeam(GreedyPursuit(stop={UAV: stop}))
-            s = play_episodes(env, args.episodes, team, EVAL_SEED).summary()
-        finally:
-            env.close()
+        team = GreedyPursuit(stop={UAV: stop})
+        config = EnvConfig.preset(args.scenario)
+        s = evaluate_scripted(team, "evasive", args.episodes, config)
         r = s["returns"]
         print(
             f"| {stop:g} m | {s['success_rate']:.2f} | {s['team_return']:.1f} | "

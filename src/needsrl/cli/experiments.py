@@ -93,6 +93,7 @@ def cmd_baselines(args: argparse.Namespace) -> int:
         QUICK_EPISODES,
         run_baselines,
     )
+    from needsrl.experiments.baselines_report import PROGRESS_FILE
 
     given = {
         "--scenario": args.scenario != "paper",
@@ -130,7 +131,7 @@ def cmd_baselines(args: argparse.Namespace) -> int:
         wait = f"the report waits for {', '.join(missing)}" if missing else "every run is in"
         print(f"{args.out}: {done} of {done + len(missing)} runs finished; {wait}")
         if missing and not args.only and done:
-            print(f"The finished runs' scores: {args.out / 'progress.md'}")
+            print(f"The finished runs' scores: {args.out / PROGRESS_FILE}")
         if not missing:
             print("The report: the same command with --no-train instead of --only.")
         return 0

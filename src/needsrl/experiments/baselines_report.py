@@ -101,8 +101,13 @@ def markdown(setting: dict[str, Any], summary: dict, final: dict, runs: dict) ->
         "scripted opponent trains anyone (needsrl: the default TrainConfig with "
         "sparring_fraction=0; BenchMARL: one group per robot, its default MLP on flattened "
         "maps). Each library's own recipe on the same world, budget and discount (needsrl: "
-        "its defaults; BenchMARL: its on-policy defaults, with needsrl's discount: "
-        f"{_recipe(setting)}); no method tuned.",
+        "its defaults; BenchMARL: "
+        + (
+            "under --quick, needsrl's batch shape scaled to the tiny budget"
+            if setting["quick"]
+            else "its on-policy defaults, with needsrl's discount"
+        )
+        + f": {_recipe(setting)}); no method tuned.",
         "",
         f"Scores: each run's final networks (no checkpoint selection, for any method), "
         f"{setting['episodes']} episodes per opponent on needsrl's evaluation worlds "

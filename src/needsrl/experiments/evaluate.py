@@ -26,7 +26,7 @@ from needsrl.experiments.episodes import (
     ScriptedTeam,
     play_episodes,
 )
-from needsrl.policies import TARGET_POLICIES, TEAM_POLICIES
+from needsrl.policies import TARGET_POLICIES, TEAM_POLICIES, Policy
 from needsrl.training.checkpoint import check_belongs, load_checkpoint, load_network
 from needsrl.training.config import RESUMABLE, TrainConfig
 from needsrl.world.config import TARGET, TEAM, EnvConfig
@@ -277,7 +277,7 @@ def _crossplay_actor(
 
 
 def evaluate_scripted(
-    team: str,
+    team: str | Policy,
     target: str = "evasive",
     episodes: int = 100,
     config: EnvConfig | None = None,
@@ -285,8 +285,9 @@ def evaluate_scripted(
     seed: int = EVAL_SEED,
 ) -> dict[str, Any]:
     """Baselines on the evaluation worlds: a scripted team (a policy name, ``random``
-    for uniform random actions, or ``static`` for zero actions) against a scripted target."""
-    if team not in SCRIPTED_TEAMS:
+    for uniform random actions, ``static`` for zero actions, or a team policy instance,
+    copied for each world and robot) against a scripted target."""
+    if isinstance(team, str) and team not in SCRIPTED_TEAMS:
         raise InputError(f"team: got {team!r}; allowed: one of {SCRIPTED_TEAMS}")
     if target not in TARGET_POLICIES:
         raise InputError(f"target: got {target!r}; allowed: one of {TARGET_POLICIES}")
@@ -297,7 +298,8 @@ def evaluate_scripted(
         log = play_episodes(env, episodes, ScriptedTeam(team), seed)
     finally:
         env.close()
-    return {"team": team, "target": target, **log.summary()}
+    name = team if isinstance(team, str) else getattr(team, "name", type(team).__name__)
+    return {"team": name, "target": target, **log.summary()}
 
 
 __all__ = ["EVAL_SEED", "SCRIPTED_TEAMS", "evaluate_run", "evaluate_scripted", "load_run"]

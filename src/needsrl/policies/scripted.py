@@ -13,8 +13,10 @@ direction ``u`` is the action ``u / max(|u_x|, |u_y|)``, whose larger component 
 from __future__ import annotations
 
 import copy
+import math
 import types
 from collections.abc import Callable, Mapping
+from numbers import Real
 from typing import Protocol
 
 import numpy as np
@@ -226,6 +228,11 @@ class Flee:
         return np.clip(full_speed(v), -1.0, 1.0).astype(np.float32)
 
 
+def _distance(d: object) -> bool:
+    """Whether ``d`` is a finite real number >= 0 (not a bool, not a string)."""
+    return isinstance(d, Real) and not isinstance(d, bool) and math.isfinite(d) and d >= 0
+
+
 class GreedyPursuit:
     """Head for the target's current position, stopping at the best tracking distance d*.
 
@@ -242,10 +249,13 @@ class GreedyPursuit:
     ) -> None:
         self.slow_down = slow_down
         self.replan = replan
+        allowed = f"allowed: a mapping of {TEAM} to finite distances >= 0 in metres"
+        if stop is not None and not isinstance(stop, Mapping):
+            raise InputError(f"stop: got {stop!r}; {allowed}")
         self.stop = dict(stop or {})
-        bad = {a: d for a, d in self.stop.items() if a not in TEAM or not d >= 0}
+        bad = {a: d for a, d in self.stop.items() if a not in TEAM or not _distance(d)}
         if bad:
-            raise InputError(f"stop: got {bad}; allowed: distances >= 0 keyed by {TEAM}")
+            raise InputError(f"stop: got {bad}; {allowed}")
         self.fields = _Fields()
 
     def reset(self, rng: np.random.Generator) -> None:

@@ -70,7 +70,7 @@ class NetworkActor:
 
 class ScriptedTeam:
     """UAV and UGV driven by a scripted policy (a name, or a policy instance, copied for
-    each world), ``random`` (uniform) or ``static``."""
+    each world and robot), ``random`` (uniform) or ``static``."""
 
     def __init__(self, team: str | Policy) -> None:
         self.team = team

@@ -17,7 +17,7 @@ rm -f "$STOP"
 # The runs finished in earlier sessions come back from their records (committed in
 # records/NAME), as finished runs. Fig. 4, occluded_lambda and occluded_selfplay are
 # complete (their records hold every score); only the runs below are still to train.
-for name in occluded_long baselines; do
+for name in occluded_critic occluded_long baselines; do
   into=results/$name
   [ ! -e records/$name/sweep.yaml ] && [ ! -e records/$name/needsrl/sweep.yaml ] &&
     [ ! -d records/$name/benchmarl ] || $BIN/needsrl restore records/$name --into $into
@@ -54,10 +54,12 @@ baseline() {  # MINUTES RUN_NAME
   else echo "queue: baseline $2 failed" >&2
   fi
 }
-# The order is what a session can finish, lowest issue first: issue 9's occluded runs at
-# twice the budget (95-120 minutes a run in occluded, then its scoring), then issue 11's
+# The order is what a session can finish, lowest issue first: issue 9's faster critic, its
+# occluded runs at twice the budget (95-120 minutes a run in occluded, then its scoring), then issue 11's
 # comparison.
 lane() {
+  # The critic at the actor's rate: seed 0 doubled its return (BENCHMARKS, issue 9).
+  for s in 1 2; do run 70 specs/occluded_critic.yaml results/occluded_critic "base-s$s"; done
   for s in 0 1 2; do run 130 specs/occluded_long.yaml results/occluded_long "base-s$s"; done
   for s in 0 1 2; do baseline 8 "needsrl-s$s"; done
   for s in 0 1 2; do baseline 125 "ippo-s$s"; baseline 95 "mappo-s$s"; done
@@ -101,10 +103,11 @@ wait $lane1
 # The lanes are done (or END is near). Each run was recorded as it finished; once more,
 # in case a step was cut short. Stopped by the stop file, the queue ends here.
 [ ! -e "$STOP" ] || exit 0
-if [ -e results/occluded_long/sweep.yaml ]; then
-  score_contest occluded_long || echo "queue: scoring occluded_long failed" >&2
-  record results/occluded_long records/occluded_long
-fi
+for name in occluded_critic occluded_long; do
+  [ -e results/$name/sweep.yaml ] || continue
+  score_contest $name || echo "queue: scoring $name failed" >&2
+  record results/$name records/$name
+done
 if [ -d results/baselines ]; then  # evaluates the finished runs: progress.md, or the report
   $BIN/needsrl reproduce baselines --out results/baselines --no-train --quiet || true
   record results/baselines records/baselines

@@ -17,7 +17,7 @@ rm -f "$STOP"
 # The runs finished in earlier sessions come back from their records (committed in
 # records/NAME), as finished runs. Fig. 4, occluded_lambda and occluded_selfplay are
 # complete (their records hold every score); only the runs below are still to train.
-for name in occluded_critic occluded_long baselines; do
+for name in occluded_critic occluded_critic_epochs occluded_long baselines; do
   into=results/$name
   [ ! -e records/$name/sweep.yaml ] && [ ! -e records/$name/needsrl/sweep.yaml ] &&
     [ ! -d records/$name/benchmarl ] || $BIN/needsrl restore records/$name --into $into
@@ -59,7 +59,15 @@ baseline() {  # MINUTES RUN_NAME
 # comparison.
 lane() {
   # The critic at the actor's rate: seed 0 doubled its return (BENCHMARKS, issue 9).
-  for s in 1 2; do run 70 specs/occluded_critic.yaml results/occluded_critic "base-s$s"; done
+  # Both lanes walk this list; a run the other lane holds is skipped, so seed 1 and the
+  # combined probe (occluded_critic_epochs: 10 epochs halve the env-steps a second) start
+  # together and seed 2 follows on the lane that frees first.
+  run 70 specs/occluded_critic.yaml results/occluded_critic base-s1
+  run 100 specs/occluded_critic_epochs.yaml results/occluded_critic_epochs base-s0
+  run 70 specs/occluded_critic.yaml results/occluded_critic base-s2
+  for s in 1 2; do
+    run 100 specs/occluded_critic_epochs.yaml results/occluded_critic_epochs "base-s$s"
+  done
   for s in 0 1 2; do run 130 specs/occluded_long.yaml results/occluded_long "base-s$s"; done
   for s in 0 1 2; do baseline 8 "needsrl-s$s"; done
   for s in 0 1 2; do baseline 125 "ippo-s$s"; baseline 95 "mappo-s$s"; done
@@ -103,7 +111,7 @@ wait $lane1
 # The lanes are done (or END is near). Each run was recorded as it finished; once more,
 # in case a step was cut short. Stopped by the stop file, the queue ends here.
 [ ! -e "$STOP" ] || exit 0
-for name in occluded_critic occluded_long; do
+for name in occluded_critic occluded_critic_epochs occluded_long; do
   [ -e results/$name/sweep.yaml ] || continue
   score_contest $name || echo "queue: scoring $name failed" >&2
   record results/$name records/$name

@@ -190,7 +190,8 @@ def test_cli_scores_scripted_pairs_and_runs_on_other_worlds(tiny_run, capsys):
 
 
 def test_bench_contest_scores_every_match_on_every_layout_family(tiny_run, tmp_path):
-    from needsrl.bench.contest_bench import LAYOUT_FAMILIES, contest_results
+    from needsrl.bench.contest_bench import LAYOUT_FAMILIES, contest_results, run_contest_bench
+    from needsrl.experiments.episodes import NEED_TERMS
     from needsrl.experiments.records import archive_run
 
     rows = contest_results(tiny_run, episodes=1)
@@ -202,6 +203,9 @@ def test_bench_contest_scores_every_match_on_every_layout_family(tiny_run, tmp_p
         assert ("team vs evasive", family) in matches
     assert ("greedy_pursuit vs its target", "training layouts") in matches
     assert all(np.isfinite(r["team_return"]) and 0 <= r["success"] <= 1 for r in rows)
+    for r in rows:  # the split by need adds up to the team return, on both sides
+        assert sum(r["terms"].values()) == pytest.approx(r["team_return"])
+        assert sum(r["scripted_terms"].values()) == pytest.approx(r["scripted_return"])
     linked = tiny_run.parent / "renamed-s4"  # scored under one name, reported under another
     linked.symlink_to(tiny_run)
     again = contest_results(linked, episodes=1)  # from the cache
@@ -215,6 +219,10 @@ def test_bench_contest_scores_every_match_on_every_layout_family(tiny_run, tmp_p
     assert {r["group"] for r in kept} == {"record"}
     with pytest.raises(InputError, match="a run record .* keeps no networks"):
         contest_results(tmp_path / "record-s0", episodes=2)
+    table = run_contest_bench([tmp_path / "record-s0"], episodes=1)
+    evasive = next(r for r in rows if r["match"] == "team vs evasive")
+    by_need = " / ".join(f"{evasive['terms'][k]:.1f}" for k in NEED_TERMS)
+    assert f"| {evasive['team_return']:.1f} | {by_need} |" in table
 
 
 def test_intervals_over_seeds_are_students_t():

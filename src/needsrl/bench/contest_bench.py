@@ -20,10 +20,12 @@ from pathlib import Path
 from typing import Any
 
 from needsrl.bench.env_bench import machine
-from needsrl.configs import apply_overrides, cached_json, to_dict
+from needsrl.configs import apply_overrides, cached_json, load_yaml, to_dict
+from needsrl.experiments.episodes import NEED_TERMS
 from needsrl.experiments.evaluate import evaluate_run, evaluate_scripted, load_run
 from needsrl.experiments.records import CONTEST_FILE, counters
 from needsrl.experiments.stats import RATE, mean_interval
+from needsrl.training.config import TrainConfig
 
 LAYOUT_FAMILIES: dict[str, dict[str, Any]] = {
     "dense": {"n_obstacles": 28},
@@ -101,6 +103,8 @@ def _row(run: Path, match: str, world: str, learned: dict, scripted: dict) -> di
         "scripted_return": scripted["team_return"],
         "ugv_sees": learned["in_view_fraction"]["ugv_0"],
         "uav_sees": learned["in_view_fraction"]["uav_0"],
+        "terms": learned.get("team_terms"),
+        "scripted_terms": scripted.get("team_terms"),
     }
 
 
@@ -109,6 +113,14 @@ def _sees(row: dict[str, Any]) -> str:
     if "ugv_sees" not in row:
         return "-"
     return f"{row['uav_sees']:.3f} / {row['ugv_sees']:.3f}"
+
+
+def _terms(terms: dict[str, float] | None) -> str:
+    """The team return split by need (Eqs. 1-3 with their weights, both robots summed), as
+    ``E / R / G``; rows scored before the split was kept: a dash."""
+    if not terms:
+        return "-"
+    return " / ".join(f"{terms[k]:.1f}" for k in NEED_TERMS)
 
 
 def run_contest_bench(runs: list[Path], episodes: int = 100) -> str:
@@ -121,14 +133,18 @@ def run_contest_bench(runs: list[Path], episodes: int = 100) -> str:
         "checkpoint. Scripted: the greedy_pursuit team on the same episodes (for the target's "
         "row: greedy_pursuit vs evasive).",
         "",
-        "| run | match | layouts | success | team return | UAV / UGV see the target | "
-        "scripted success | scripted return |",
-        "|---|---|---|---:|---:|---:|---:|---:|",
+        "Team return by need: existence / relatedness / growth (Eqs. 1-3, weighted as in "
+        "Eq. 6), both team robots summed; they add up to the team return.",
+        "",
+        "| run | match | layouts | success | team return | by need | "
+        "UAV / UGV see the target | scripted success | scripted return | scripted by need |",
+        "|---|---|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
     lines += [
         f"| {r['run']} | {r['match']} | {r['layouts']} | {r['success']:.2f} | "
-        f"{r['team_return']:.1f} | {_sees(r)} | "
-        f"{r['scripted_success']:.2f} | {r['scripted_return']:.1f} |"
+        f"{r['team_return']:.1f} | {_terms(r.get('terms'))} | {_sees(r)} | "
+        f"{r['scripted_success']:.2f} | {r['scripted_return']:.1f} | "
+        f"{_terms(r.get('scripted_terms'))} |"
         for r in results
     ]
     cells: dict[tuple[str, str, str], list[dict]] = defaultdict(list)
@@ -147,10 +163,10 @@ def run_contest_bench(runs: list[Path], episodes: int = 100) -> str:
             f"{mean_interval([r['success'] for r in rows], bounds=RATE)} | "
             f"{mean_interval([r['team_return'] for r in rows])} |"
         )
-    for run in runs:
-        cfg, ckpt = load_run(run)
+    for run in runs:  # from config.yaml and the counters: a run record has no networks
+        cfg = load_yaml(TrainConfig, Path(run) / "config.yaml")
         lines.append(
-            f"\n{run.name}: {ckpt['counters']['env_steps']:,} env-steps, scenario "
+            f"\n{run.name}: {counters(run)['env_steps']:,} env-steps, scenario "
             f"{cfg.env.scenario}, seed {cfg.seed}, sparring {cfg.sparring_worlds} / target "
             f"sparring {cfg.target_sparring_worlds} of {cfg.num_envs} worlds."
         )

@@ -74,6 +74,8 @@ class TrainConfig:
     """PPO epochs per update."""
     minibatches: int = 4
     """Minibatches per epoch (each made of whole sequences)."""
+    target_kl: float | None = None
+    """Stop a robot's epochs early once an epoch's mean approximate KL from the rollout's policy passes this (CleanRL's ``target_kl``); None: every epoch runs, as the paper's PPO."""
     ent_coef: float = 0.0
     """Entropy bonus coefficient."""
     vf_coef: float = 0.5
@@ -219,6 +221,12 @@ class TrainConfig:
         for f in ("actor_lr", "critic_lr", "clip_eps", "max_grad_norm"):
             v = getattr(self, f)
             check(v > 0, f, "a number > 0", v)
+        check(
+            self.target_kl is None or self.target_kl > 0,
+            "target_kl",
+            "null or a number > 0",
+            self.target_kl,
+        )
         check(0 < self.gamma <= 1, "gamma", "0 < gamma <= 1", self.gamma)
         check(0 <= self.gae_lambda <= 1, "gae_lambda", "0 <= lambda <= 1", self.gae_lambda)
         for f in ("ent_coef", "vf_coef", "needs_coef"):

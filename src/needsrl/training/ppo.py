@@ -117,7 +117,9 @@ def ppo_update(
     orders: torch.Tensor,
 ) -> dict[str, float]:
     """Epochs of clipped PPO over whole sequences, in ``orders`` (from :func:`sequence_orders`);
-    returns the update's mean metrics."""
+    returns the update's mean metrics and ``losses/epochs``, the epochs run: with
+    ``cfg.target_kl`` the epochs stop once one's mean approximate KL passes it (the orders
+    are drawn for every epoch all the same, so the random streams do not depend on it)."""
     seqs = to_sequences(data, cfg.seq_len)
     total = seqs.actions.shape[1]
     size = total // cfg.minibatches
@@ -125,7 +127,11 @@ def ppo_update(
     sums: dict[str, float] = {}
     count = 0
     mae, mae_count = 0.0, 0
+    epochs_run, epoch_kl = 0, 0.0
     for epoch, order in enumerate(orders):
+        if cfg.target_kl is not None and epoch > 0 and epoch_kl / cfg.minibatches > cfg.target_kl:
+            break  # the last epoch moved the policy too far from the one that acted
+        epochs_run, epoch_kl = epoch + 1, 0.0
         for m in range(cfg.minibatches):
             mb = seqs.select(order[m * size : (m + 1) * size])
             log_prob, entropy, value, aligned, mean = forward_sequences(net, mb)
@@ -169,7 +175,9 @@ def ppo_update(
             for k, v in stats.items():
                 sums[k] = sums.get(k, 0.0) + v
             count += 1
+            epoch_kl += stats["losses/approx_kl"]
     out = {k: v / count for k, v in sums.items()}
+    out["losses/epochs"] = float(epochs_run)
     if train_needs:
         # The prediction's error beside the error of always predicting this rollout's mean
         # label (fit in-sample, so the baseline's best case): a predictor that learns only

@@ -17,7 +17,7 @@ rm -f "$STOP"
 # The runs finished in earlier sessions come back from their records (committed in
 # records/NAME), as finished runs. Fig. 4, occluded_lambda and occluded_selfplay are
 # complete (their records hold every score); only the runs below are still to train.
-for name in occluded_critic occluded_critic_epochs occluded_long baselines; do
+for name in occluded_critic occluded_critic_kl occluded_long baselines; do
   into=results/$name
   [ ! -e records/$name/sweep.yaml ] && [ ! -e records/$name/needsrl/sweep.yaml ] &&
     [ ! -d records/$name/benchmarl ] || $BIN/needsrl restore records/$name --into $into
@@ -54,23 +54,20 @@ baseline() {  # MINUTES RUN_NAME
   else echo "queue: baseline $2 failed" >&2
   fi
 }
-# The order is what a session can finish, lowest issue first: issue 9's faster critic, its
-# occluded runs at twice the budget (95-120 minutes a run in occluded, then its scoring), then issue 11's
-# comparison.
+# The order is what a session can finish, lowest issue first, with issue 11's comparison
+# (only its BenchMARL runs are left) beside issue 9's probes: both lanes walk this list
+# and skip a run the other lane holds.
 lane() {
-  # The critic at the actor's rate: seed 0 doubled its return (BENCHMARKS, issue 9).
-  # Both lanes walk this list; a run the other lane holds is skipped, so seed 1 and the
-  # combined probe (occluded_critic_epochs: 10 epochs halve the env-steps a second) start
-  # together and seed 2 follows on the lane that frees first.
-  run 70 specs/occluded_critic.yaml results/occluded_critic base-s1
-  run 100 specs/occluded_critic_epochs.yaml results/occluded_critic_epochs base-s0
+  # Issue 9: 10 epochs and the faster critic, held by target_kl (BENCHMARKS: without it
+  # they collapsed); a run stopped in an earlier session resumes from its checkpoint.
+  run 80 specs/occluded_critic_kl.yaml results/occluded_critic_kl base-s0
+  baseline 125 ippo-s1
+  baseline 95 mappo-s1
   run 70 specs/occluded_critic.yaml results/occluded_critic base-s2
-  for s in 1 2; do
-    run 100 specs/occluded_critic_epochs.yaml results/occluded_critic_epochs "base-s$s"
-  done
+  for s in 1 2; do run 80 specs/occluded_critic_kl.yaml results/occluded_critic_kl "base-s$s"; done
+  baseline 95 mappo-s2
+  baseline 125 ippo-s2
   for s in 0 1 2; do run 130 specs/occluded_long.yaml results/occluded_long "base-s$s"; done
-  for s in 0 1 2; do baseline 8 "needsrl-s$s"; done
-  for s in 0 1 2; do baseline 125 "ippo-s$s"; baseline 95 "mappo-s$s"; done
 }
 # Issue 9's scores of a sweep's finished runs, while their checkpoints exist (a record has
 # none): the contest (`bench contest`, the episodes of BENCHMARKS' tables) and each learned
@@ -111,7 +108,7 @@ wait $lane1
 # The lanes are done (or END is near). Each run was recorded as it finished; once more,
 # in case a step was cut short. Stopped by the stop file, the queue ends here.
 [ ! -e "$STOP" ] || exit 0
-for name in occluded_critic occluded_critic_epochs occluded_long; do
+for name in occluded_critic occluded_critic_kl occluded_long; do
   [ -e results/$name/sweep.yaml ] || continue
   score_contest $name || echo "queue: scoring $name failed" >&2
   record results/$name records/$name

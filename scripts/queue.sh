@@ -59,12 +59,13 @@ baseline() {  # MINUTES RUN_NAME
 # and skip a run the other lane holds.
 lane() {
   # Issue 9: 10 epochs and the faster critic, held by target_kl (BENCHMARKS: without it
-  # they collapsed); a run stopped in an earlier session resumes from its checkpoint.
-  run 80 specs/occluded_critic_kl.yaml results/occluded_critic_kl base-s0
+  # they collapsed). 115 minutes: 10 epochs ran at about 320 env-steps/s a lane, if the
+  # bound never cuts them; a run stopped earlier by this session's queue resumes.
+  run 115 specs/occluded_critic_kl.yaml results/occluded_critic_kl base-s0
   baseline 125 ippo-s1
   baseline 95 mappo-s1
   run 70 specs/occluded_critic.yaml results/occluded_critic base-s2
-  for s in 1 2; do run 80 specs/occluded_critic_kl.yaml results/occluded_critic_kl "base-s$s"; done
+  for s in 1 2; do run 115 specs/occluded_critic_kl.yaml results/occluded_critic_kl "base-s$s"; done
   baseline 95 mappo-s2
   baseline 125 ippo-s2
   for s in 0 1 2; do run 130 specs/occluded_long.yaml results/occluded_long "base-s$s"; done

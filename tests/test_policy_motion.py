@@ -1,5 +1,6 @@
-"""Scripted policies' motion, one decision at a time in an open arena: full per-axis
-speed, where pursuit slows and stops, interception's lead and flight from the UGV."""
+"""Scripted policies' motion, one decision at a time in an open arena (full per-axis
+speed, where pursuit slows and stops, interception's lead and flight from the UGV), and a
+policy instance played as a team (a copy per world, scored as its name)."""
 
 from __future__ import annotations
 

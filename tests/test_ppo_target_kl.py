@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
+import copy
+import dataclasses
+
 import pytest
 import torch
 from test_ppo import _metrics, small, train_small
 
 from needsrl.configs import apply_overrides
 from needsrl.training.config import TrainConfig
+from needsrl.training.ppo import ppo_update, sequence_orders
+from needsrl.training.trainer import Trainer
 
 
 def _epochs(rows: list[dict]) -> set[float]:
@@ -23,17 +28,40 @@ def test_every_epoch_runs_without_target_kl_and_below_it(tmp_path):
     assert loose == plain
 
 
-def test_a_tight_target_kl_stops_after_the_first_epoch(tmp_path):
+def test_epochs_stop_after_the_first_whose_mean_kl_passes_target_kl(tmp_path):
     torch.set_num_threads(1)
-    plain = _metrics(train_small(tmp_path / "plain", epochs=4, torch_threads=1))
-    tight = _metrics(train_small(tmp_path / "tight", epochs=4, torch_threads=1, target_kl=1e-12))
-    # The first epoch moves the policy (its second minibatch sees a KL above 0), so no
-    # robot runs a second one, and the networks end elsewhere than with four epochs.
-    assert _epochs(tight) == {1.0}
-    assert tight[-1]["losses/uav_0/approx_kl"] != plain[-1]["losses/uav_0/approx_kl"]
+    trainer = Trainer(small(epochs=4, torch_threads=1), tmp_path)
+    trainer.collect()
+    a = "uav_0"
+    buf = trainer.buffers[a]
+    noise = torch.Generator().manual_seed(0)  # advantages that move the policy
+    buf.advantages = torch.randn(buf.rewards.shape, generator=noise)
+    buf.returns = torch.randn(buf.rewards.shape, generator=noise)
+    orders = sequence_orders(buf, trainer.cfg, torch.Generator().manual_seed(1))  # [4, S]
+
+    def update(rows: int, target_kl: float | None) -> tuple[dict, torch.nn.Module]:
+        """PPO from the same start: ``rows`` of the epoch orders, at ``target_kl``."""
+        net, opt = copy.deepcopy((trainer.agents.networks[a], trainer.optimizers[a]))
+        cfg = dataclasses.replace(trainer.cfg, epochs=rows, target_kl=target_kl)
+        return ppo_update(net, opt, buf, cfg, orders[:rows]), net
+
+    kl_first = update(1, None)[0]["losses/approx_kl"]  # the first epoch's mean
+    kl_second = 2 * update(2, None)[0]["losses/approx_kl"] - kl_first
+    assert kl_second > kl_first > 0  # the second epoch starts further from the acting policy
+    bound = (kl_first + kl_second) / 2  # passed by the second epoch's mean, not the first's
+    stopped, net = update(4, bound)
+    _, two = update(2, None)
+    _, four = update(4, None)
+    assert stopped["losses/epochs"] == 2.0
+    same = [torch.equal(p, q) for p, q in zip(net.parameters(), two.parameters(), strict=True)]
+    assert all(same)  # exactly the networks of two epochs
+    assert not all(
+        torch.equal(p, q) for p, q in zip(net.parameters(), four.parameters(), strict=True)
+    )
+    trainer.close()
 
 
-@pytest.mark.parametrize("bad", [0.0, -0.01])
+@pytest.mark.parametrize("bad", [0.0, -0.01, float("inf")])
 def test_target_kl_must_be_positive_or_null(bad):
     with pytest.raises(ValueError, match="target_kl"):
         apply_overrides(TrainConfig(), {"target_kl": bad})

@@ -134,7 +134,8 @@ def run_contest_bench(runs: list[Path], episodes: int = 100) -> str:
         "row: greedy_pursuit vs evasive).",
         "",
         "Team return by need: existence / relatedness / growth (Eqs. 1-3, weighted as in "
-        "Eq. 6), both team robots summed; they add up to the team return.",
+        "Eq. 6), both team robots summed; they add up to the team return ('-': scored before "
+        "the split was kept; delete the run's contest.json to score it again).",
         "",
         "| run | match | layouts | success | team return | by need | "
         "UAV / UGV see the target | scripted success | scripted return | scripted by need |",

@@ -75,7 +75,7 @@ class TrainConfig:
     minibatches: int = 4
     """Minibatches per epoch (each made of whole sequences)."""
     target_kl: float | None = None
-    """Stop a robot's epochs early once an epoch's mean approximate KL from the rollout's policy passes this (CleanRL's ``target_kl``); None: every epoch runs, as the paper's PPO."""
+    """Stop a robot's epochs early once an epoch's mean approximate KL from the rollout's policy passes this (CleanRL's ``target_kl`` tests the last minibatch instead); None: every epoch runs, as the paper's PPO."""
     ent_coef: float = 0.0
     """Entropy bonus coefficient."""
     vf_coef: float = 0.5

@@ -17,7 +17,7 @@ rm -f "$STOP"
 # The runs finished in earlier sessions come back from their records (committed in
 # records/NAME), as finished runs. Fig. 4, occluded_lambda and occluded_selfplay are
 # complete (their records hold every score); only the runs below are still to train.
-for name in occluded_critic occluded_critic_kl occluded_long baselines; do
+for name in occluded_critic occluded_critic_kl occluded_critic_long occluded_long baselines; do
   into=results/$name
   [ ! -e records/$name/sweep.yaml ] && [ ! -e records/$name/needsrl/sweep.yaml ] &&
     [ ! -d records/$name/benchmarl ] || $BIN/needsrl restore records/$name --into $into
@@ -37,6 +37,17 @@ run() {  # MINUTES SPEC OUT RUN_NAME: the run, then at once its record, its scor
   record "$3" "records/$name"
   score_contest "$name" "$4" || echo "queue: scoring $name/$4 failed" >&2
   record "$3" "records/$name"
+}
+grown() {  # FROM TO RUN_NAME: results/TO/RUN_NAME starts as a copy of results/FROM/RUN_NAME
+  # (a finished run that still has its networks), to train on to TO's larger budget; true
+  # when it holds networks to go on from. Nothing anneals with total_env_steps, a resumable
+  # field, so the grown run is the run at the larger budget. One lane copies at a time.
+  local src=results/$1/$3 dst=results/$2/$3
+  mkdir -p "results/$2"
+  flock "results/$2.copy.lock" bash -c '
+    [ -e "$2" ] || [ ! -e "$1/checkpoint.pt" ] || {
+      cp -r "$1" "$2.tmp" && rm -f "$2.tmp/.lock" && mv "$2.tmp" "$2"; }' _ "$src" "$dst"
+  [ -e "$dst/checkpoint.pt" ]
 }
 record() {  # OUT RECORDS: `needsrl archive`, one lane at a time (both may keep one sweep)
   flock "$2.lock" $BIN/needsrl archive "$1" --out "$2" || echo "queue: archive $1 failed" >&2
@@ -68,6 +79,12 @@ lane() {
   for s in 1 2; do run 115 specs/occluded_critic_kl.yaml results/occluded_critic_kl "base-s$s"; done
   baseline 95 mappo-s2
   baseline 125 ippo-s2
+  # The faster critic at 4M env-steps: 2M more from its 2M run when that is still here
+  # (about 70 minutes with the scoring), else all 4M (130).
+  for s in 0 1 2; do
+    if grown occluded_critic occluded_critic_long "base-s$s"; then m=70; else m=130; fi
+    run $m specs/occluded_critic_long.yaml results/occluded_critic_long "base-s$s"
+  done
   for s in 0 1 2; do run 130 specs/occluded_long.yaml results/occluded_long "base-s$s"; done
 }
 # Issue 9's scores of a sweep's finished runs, while their checkpoints exist (a record has
@@ -109,7 +126,7 @@ wait $lane1
 # The lanes are done (or END is near). Each run was recorded as it finished; once more,
 # in case a step was cut short. Stopped by the stop file, the queue ends here.
 [ ! -e "$STOP" ] || exit 0
-for name in occluded_critic occluded_critic_kl occluded_long; do
+for name in occluded_critic occluded_critic_kl occluded_critic_long occluded_long; do
   [ -e results/$name/sweep.yaml ] || continue
   score_contest $name || echo "queue: scoring $name failed" >&2
   record results/$name records/$name

@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 
 from needsrl.experiments.evaluate import EVAL_SEED, evaluate_scripted
-from needsrl.policies.scripted import GreedyPursuit
+from needsrl.policies import GreedyPursuit
 from needsrl.world.config import SCENARIOS, UAV, EnvConfig
 
 

@@ -17,7 +17,7 @@ rm -f "$STOP"
 # The runs finished in earlier sessions come back from their records (committed in
 # records/NAME), as finished runs. Fig. 4, occluded_lambda and occluded_selfplay are
 # complete (their records hold every score); only the runs below are still to train.
-for name in occluded_critic occluded_critic_kl occluded_critic_long occluded_long baselines; do
+for name in occluded_critic occluded_critic_kl occluded_critic_long occluded_selfplay_critic occluded_long baselines; do
   into=results/$name
   [ ! -e records/$name/sweep.yaml ] && [ ! -e records/$name/needsrl/sweep.yaml ] &&
     [ ! -d records/$name/benchmarl ] || $BIN/needsrl restore records/$name --into $into
@@ -74,16 +74,18 @@ lane() {
   # bound never cuts them; a run stopped earlier by this session's queue resumes.
   run 115 specs/occluded_critic_kl.yaml results/occluded_critic_kl base-s0
   baseline 125 ippo-s1
-  baseline 95 mappo-s1
-  run 70 specs/occluded_critic.yaml results/occluded_critic base-s2
-  for s in 1 2; do run 115 specs/occluded_critic_kl.yaml results/occluded_critic_kl "base-s$s"; done
-  baseline 95 mappo-s2
   baseline 125 ippo-s2
   # The faster critic at 4M env-steps: 2M more from its 2M run when that is still here
   # (about 70 minutes with the scoring), else all 4M (130).
   for s in 0 1 2; do
     if grown occluded_critic occluded_critic_long "base-s$s"; then m=70; else m=130; fi
     run $m specs/occluded_critic_long.yaml results/occluded_critic_long "base-s$s"
+  done
+  baseline 95 mappo-s2
+  for s in 1 2; do run 115 specs/occluded_critic_kl.yaml results/occluded_critic_kl "base-s$s"; done
+  # Self-play with the faster critic, against occluded_critic (its sparring-trained twin).
+  for s in 0 1 2; do
+    run 70 specs/occluded_selfplay_critic.yaml results/occluded_selfplay_critic "base-s$s"
   done
   for s in 0 1 2; do run 130 specs/occluded_long.yaml results/occluded_long "base-s$s"; done
 }
@@ -126,7 +128,7 @@ wait $lane1
 # The lanes are done (or END is near). Each run was recorded as it finished; once more,
 # in case a step was cut short. Stopped by the stop file, the queue ends here.
 [ ! -e "$STOP" ] || exit 0
-for name in occluded_critic occluded_critic_kl occluded_critic_long occluded_long; do
+for name in occluded_critic occluded_critic_kl occluded_critic_long occluded_selfplay_critic occluded_long; do
   [ -e results/$name/sweep.yaml ] || continue
   score_contest $name || echo "queue: scoring $name failed" >&2
   record results/$name records/$name

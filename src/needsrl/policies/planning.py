@@ -1,4 +1,5 @@
-"""Path planning for the scripted policies: grid path costs and look-ahead headings."""
+"""Path planning and steering for the scripted policies: grid path costs, look-ahead
+headings, wall and obstacle repulsion, and the straight-line test."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from needsrl.world.config import UAV
+from needsrl.world.geometry import segment_hits_box
 from needsrl.world.layout import Layout
 from needsrl.world.state import WorldState
 
@@ -157,3 +159,72 @@ def full_speed(direction: np.ndarray) -> np.ndarray:
     d = np.asarray(direction, dtype=np.float64)
     m = float(np.abs(d).max())
     return d / m if m > 1e-9 else np.zeros(2)
+
+
+def unit(v: np.ndarray) -> np.ndarray:
+    """``v`` scaled to length 1 (zeros for a zero vector)."""
+    n = float(np.hypot(*v))
+    return v / n if n > 1e-9 else np.zeros(2)
+
+
+def avoidance(state: WorldState, agent: str, influence: float = 1.5) -> np.ndarray:
+    """Repulsion from walls and the obstacles of the robot's layer within ``influence`` m.
+
+    Each hazard pushes along its outward normal with strength ``1 - clearance / influence``.
+    """
+    p = state.positions[agent]
+    layout = state.layout
+    radius = state.config.robot(agent).radius
+    push = np.zeros(2)
+    half = layout.half
+    for axis in (0, 1):
+        for sign in (-1.0, 1.0):
+            gap = half - sign * p[axis] - radius
+            if gap < influence:
+                push[axis] -= sign * (1.0 - max(gap, 0.0) / influence)
+    mask = layout.tall if agent == UAV else np.ones(len(layout.obstacles), bool)
+    if mask.any():
+        nearest = np.clip(p, layout.lo[mask], layout.hi[mask])  # [N, 2]
+        away = p - nearest
+        gap = np.hypot(away[:, 0], away[:, 1]) - radius
+        near = gap < influence
+        for a, g in zip(away[near], gap[near], strict=True):
+            push += unit(a) * (1.0 - max(g, 0.0) / influence)
+    return push
+
+
+def blocked(state: WorldState, agent: str, goal: np.ndarray) -> bool:
+    """Whether the straight line to ``goal`` crosses an obstacle of the robot's layer."""
+    layout = state.layout
+    mask = layout.tall if agent == UAV else np.ones(len(layout.obstacles), bool)
+    if not mask.any():
+        return False
+    margin = state.config.robot(agent).radius
+    hits = segment_hits_box(
+        state.positions[agent], np.asarray(goal), layout.lo[mask] - margin, layout.hi[mask] + margin
+    )
+    return bool(hits.any())
+
+
+class FieldCache:
+    """Per-robot cache of :class:`CostField` s, rebuilt when layout or goal change."""
+
+    def __init__(self) -> None:
+        self.cache: dict[str, CostField] = {}
+
+    def clear(self) -> None:
+        self.cache = {}
+
+    def get(
+        self, state: WorldState, agent: str, goal: np.ndarray, tolerance: float = 0.0
+    ) -> CostField:
+        field = self.cache.get(agent)
+        if (
+            field is None
+            or field.layout is not state.layout
+            or float(np.hypot(*(field.goal - goal))) > tolerance
+        ):
+            radius = state.config.robot(agent).radius
+            field = CostField(state.layout, goal, radius + 0.1, aerial=agent == UAV)
+            self.cache[agent] = field
+        return field

@@ -8,6 +8,7 @@ import numpy as np
 import torch
 from gymnasium import spaces
 
+from needsrl.agents.runtime import Decision
 from needsrl.world.config import TEAM
 
 
@@ -53,6 +54,34 @@ class RobotRollout:
             labels=zeros(3),
             init_states=(torch.zeros(chunks, n, dim), torch.zeros(chunks, n, dim)),
         )
+
+    def store(
+        self,
+        t: int,
+        seq_len: int,
+        obs: dict[str, torch.Tensor],
+        decision: Decision,
+        reward: torch.Tensor,
+        starts: torch.Tensor,
+        state: tuple[torch.Tensor, torch.Tensor],
+        labels: np.ndarray,
+        cols: np.ndarray | slice,
+    ) -> None:
+        """Write step ``t`` from the all-worlds ``[N_all, ...]`` arrays, this robot's worlds'
+        columns ``cols`` only; ``state``: the LSTM ``(h, c)`` the step's decision started
+        from, kept where a training sequence starts (each starts from the rollout's state)."""
+        if t % seq_len == 0:
+            self.init_states[0][t // seq_len] = state[0][cols]
+            self.init_states[1][t // seq_len] = state[1][cols]
+        for k, v in obs.items():
+            self.obs[k][t] = v[cols]
+        self.actions[t] = decision.action[cols]
+        self.log_probs[t] = decision.log_prob[cols]
+        self.values[t] = decision.value[cols]
+        self.rewards[t] = reward[cols]
+        self.starts[t] = starts[cols]
+        self.mate_predictions[t] = decision.mate_prediction[cols]
+        self.labels[t] = torch.from_numpy(labels[cols]).float()
 
 
 def gae(

@@ -231,23 +231,12 @@ class Trainer:
         self, t: int, obs: Obs, dec: dict[str, Decision], rew: dict[str, torch.Tensor]
     ) -> None:
         """Write step ``t`` into every trained robot's buffer, its own worlds' columns."""
-        cfg = self.cfg
         for a in self.trained:
-            buf, d, cols = self.buffers[a], dec[a], self.columns[a]
-            if t % cfg.seq_len == 0:  # each training sequence starts from the rollout's state
-                h, c = self.states[a]
-                buf.init_states[0][t // cfg.seq_len] = h[cols]
-                buf.init_states[1][t // cfg.seq_len] = c[cols]
-            for k, v in obs[a].items():
-                buf.obs[k][t] = v[cols]
-            buf.actions[t] = d.action[cols]
-            buf.log_probs[t] = d.log_prob[cols]
-            buf.values[t] = d.value[cols]
-            buf.rewards[t] = rew[a][cols]
-            buf.starts[t] = self.starts[cols]
-            buf.mate_predictions[t] = d.mate_prediction[cols]
-            label = self.infos[a]["train_label_other_shares"][cols]
-            buf.labels[t] = torch.from_numpy(label).float()
+            labels = self.infos[a]["train_label_other_shares"]
+            self.buffers[a].store(
+                t, self.cfg.seq_len, obs[a], dec[a], rew[a], self.starts, self.states[a],
+                labels, self.columns[a],
+            )  # fmt: skip
 
     def collect(self) -> dict[str, float]:
         """Fill every trained robot's buffer ``[T, N_robot, ...]``; returns episode

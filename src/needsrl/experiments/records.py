@@ -181,7 +181,9 @@ def archive_sweep(sweep: str | Path, dest: str | Path) -> dict[str, list[str]]:
     """A record of every finished run of the sweep folder ``sweep`` in ``dest``, with the
     sweep's spec; returns ``{"archived": names, "uncached": names}``, the second the runs
     of a Fig. 4 sweep (its grid varies the needs mode) whose records lack a cache of
-    ``FIG4_CACHES``; other sweeps have no such caches to lack (left out: runs not finished)."""
+    ``FIG4_CACHES``; other sweeps have no such caches to lack (left out: runs not finished).
+    With no finished run nothing is written: a folder holding only the spec would be a
+    record of nothing."""
     from needsrl.experiments.fig4 import GRID_FIELD
     from needsrl.experiments.sweep import (
         SPEC_FILE,
@@ -200,6 +202,8 @@ def archive_sweep(sweep: str | Path, dest: str | Path) -> dict[str, list[str]]:
     spec = load_spec(sweep / SPEC_FILE)
     check_spec_file(dest, spec)  # records of one sweep only
     done = [r for r in plan(spec, sweep / SPEC_FILE) if run_status(sweep / r.name, r.config)[1]]
+    if not done:
+        return {"archived": [], "uncached": []}
     for r in done:
         archive_run(sweep / r.name, dest / r.name)
     save_spec(spec, dest)

@@ -17,7 +17,7 @@ rm -f "$STOP"
 # The runs finished in earlier sessions come back from their records (committed in
 # records/NAME), as finished runs. Fig. 4, occluded_lambda and occluded_selfplay are
 # complete (their records hold every score); only the runs below are still to train.
-for name in occluded_critic occluded_critic_kl occluded_critic_long occluded_selfplay_critic occluded_long baselines; do
+for name in occluded_critic occluded_critic_long occluded_selfplay_critic occluded_long baselines; do
   into=results/$name
   [ ! -e records/$name/sweep.yaml ] && [ ! -e records/$name/needsrl/sweep.yaml ] &&
     [ ! -d records/$name/benchmarl ] || $BIN/needsrl restore records/$name --into $into
@@ -69,10 +69,8 @@ baseline() {  # MINUTES RUN_NAME
 # (only its BenchMARL runs are left) beside issue 9's probes: both lanes walk this list
 # and skip a run the other lane holds.
 lane() {
-  # Issue 9: 10 epochs and the faster critic, held by target_kl (BENCHMARKS: without it
-  # they collapsed). 115 minutes: 10 epochs ran at about 320 env-steps/s a lane, if the
-  # bound never cuts them; a run stopped earlier by this session's queue resumes.
-  run 115 specs/occluded_critic_kl.yaml results/occluded_critic_kl base-s0
+  # Issue 11's last BenchMARL runs beside issue 9's probes. (10 epochs with the faster
+  # critic, occluded_critic_kl, fell with target_kl too: dropped, BENCHMARKS.)
   baseline 125 ippo-s1
   baseline 125 ippo-s2
   # The faster critic at 4M env-steps: 2M more from its 2M run when that is still here
@@ -82,7 +80,6 @@ lane() {
     run $m specs/occluded_critic_long.yaml results/occluded_critic_long "base-s$s"
   done
   baseline 95 mappo-s2
-  for s in 1 2; do run 115 specs/occluded_critic_kl.yaml results/occluded_critic_kl "base-s$s"; done
   # Self-play with the faster critic, against occluded_critic (its sparring-trained twin).
   for s in 0 1 2; do
     run 70 specs/occluded_selfplay_critic.yaml results/occluded_selfplay_critic "base-s$s"
@@ -128,7 +125,7 @@ wait $lane1
 # The lanes are done (or END is near). Each run was recorded as it finished; once more,
 # in case a step was cut short. Stopped by the stop file, the queue ends here.
 [ ! -e "$STOP" ] || exit 0
-for name in occluded_critic occluded_critic_kl occluded_critic_long occluded_selfplay_critic occluded_long; do
+for name in occluded_critic occluded_critic_long occluded_selfplay_critic occluded_long; do
   [ -e results/$name/sweep.yaml ] || continue
   score_contest $name || echo "queue: scoring $name failed" >&2
   record results/$name records/$name

@@ -17,7 +17,7 @@ rm -f "$STOP"
 # The runs finished in earlier sessions come back from their records (committed in
 # records/NAME), as finished runs. Fig. 4, occluded_lambda and occluded_selfplay are
 # complete (their records hold every score); only the runs below are still to train.
-for name in occluded_critic occluded_critic_long occluded_selfplay_critic occluded_long baselines; do
+for name in occluded_critic occluded_critic_ent occluded_critic_long occluded_selfplay_critic occluded_long baselines; do
   into=results/$name
   [ ! -e records/$name/sweep.yaml ] && [ ! -e records/$name/needsrl/sweep.yaml ] &&
     [ ! -d records/$name/benchmarl ] || $BIN/needsrl restore records/$name --into $into
@@ -69,20 +69,22 @@ baseline() {  # MINUTES RUN_NAME
 # (only its BenchMARL runs are left) beside issue 9's probes: both lanes walk this list
 # and skip a run the other lane holds.
 lane() {
-  # Issue 11's last BenchMARL runs beside issue 9's probes. (10 epochs with the faster
-  # critic, occluded_critic_kl, fell with target_kl too: dropped, BENCHMARKS.)
+  # Issue 11's last BenchMARL runs first: with them its comparison is complete. (10 epochs
+  # with the faster critic, occluded_critic_kl, fell with target_kl too: dropped, BENCHMARKS.)
   baseline 125 ippo-s1
   baseline 125 ippo-s2
-  # The faster critic at 4M env-steps: 2M more from its 2M run when that is still here
-  # (about 70 minutes with the scoring), else all 4M (130).
-  for s in 0 1 2; do
-    if grown occluded_critic occluded_critic_long "base-s$s"; then m=70; else m=130; fi
-    run $m specs/occluded_critic_long.yaml results/occluded_critic_long "base-s$s"
-  done
   baseline 95 mappo-s2
-  # Self-play with the faster critic, against occluded_critic (its sparring-trained twin).
+  # Issue 9: the faster critic with an entropy bonus (its policies' entropy falls all run
+  # long without one), then its self-play twin against occluded_critic.
+  for s in 0 1 2; do run 70 specs/occluded_critic_ent.yaml results/occluded_critic_ent "base-s$s"; done
   for s in 0 1 2; do
     run 70 specs/occluded_selfplay_critic.yaml results/occluded_selfplay_critic "base-s$s"
+  done
+  # The faster critic at 4M env-steps (seed 0 plateaued from 2M on): 2M more from its 2M
+  # run when that is still here (about 70 minutes with the scoring), else all 4M (130).
+  for s in 1 2; do
+    if grown occluded_critic occluded_critic_long "base-s$s"; then m=70; else m=130; fi
+    run $m specs/occluded_critic_long.yaml results/occluded_critic_long "base-s$s"
   done
   for s in 0 1 2; do run 130 specs/occluded_long.yaml results/occluded_long "base-s$s"; done
 }
@@ -125,7 +127,7 @@ wait $lane1
 # The lanes are done (or END is near). Each run was recorded as it finished; once more,
 # in case a step was cut short. Stopped by the stop file, the queue ends here.
 [ ! -e "$STOP" ] || exit 0
-for name in occluded_critic occluded_critic_long occluded_selfplay_critic occluded_long; do
+for name in occluded_critic occluded_critic_ent occluded_critic_long occluded_selfplay_critic occluded_long; do
   [ -e results/$name/sweep.yaml ] || continue
   score_contest $name || echo "queue: scoring $name failed" >&2
   record results/$name records/$name

@@ -1,0 +1,11 @@
+name: occluded_critic_long
+base:
+  total_env_steps: 4000000
+  env.scenario: occluded
+  gae_lambda: 0.5
+  critic_lr: 0.001
+grid: {}
+seeds:
+- 0
+- 1
+- 2

@@ -16,7 +16,8 @@ STOP=results/queue.stop
 rm -f "$STOP"
 # The runs finished in earlier sessions come back from their records (committed in
 # records/NAME), as finished runs. Fig. 4, occluded_lambda and occluded_selfplay are
-# complete (their records hold every score); only the runs below are still to train.
+# complete (their records hold every score); occluded_critic is here for its run folders
+# (the 4M runs grow from them) and the final scoring; the others are still to train.
 for name in occluded_critic occluded_critic_ent occluded_critic_long occluded_selfplay_critic occluded_long baselines; do
   into=results/$name
   [ ! -e records/$name/sweep.yaml ] && [ ! -e records/$name/needsrl/sweep.yaml ] &&
@@ -38,16 +39,29 @@ run() {  # MINUTES SPEC OUT RUN_NAME: the run, then at once its record, its scor
   score_contest "$name" "$4" || echo "queue: scoring $name/$4 failed" >&2
   record "$3" "records/$name"
 }
-grown() {  # FROM TO RUN_NAME: results/TO/RUN_NAME starts as a copy of results/FROM/RUN_NAME
-  # (a finished run that still has its networks), to train on to TO's larger budget; true
-  # when it holds networks to go on from. Nothing anneals with total_env_steps, a resumable
-  # field, so the grown run is the run at the larger budget. One lane copies at a time.
+grow() {  # FROM TO RUN_NAME: results/TO/RUN_NAME starts as a copy of results/FROM/RUN_NAME
+  # when that still has its networks (FROM's run, finished at a smaller budget), to train on
+  # to TO's budget; without one the run trains from scratch. Nothing anneals with
+  # total_env_steps, a resumable field, so the grown run is the run at the larger budget.
+  # One lane copies at a time; a copy cut short is thrown away, never moved into place.
   local src=results/$1/$3 dst=results/$2/$3
   mkdir -p "results/$2"
   flock "results/$2.copy.lock" bash -c '
     [ -e "$2" ] || [ ! -e "$1/checkpoint.pt" ] || {
-      cp -r "$1" "$2.tmp" && rm -f "$2.tmp/.lock" && mv "$2.tmp" "$2"; }' _ "$src" "$dst"
-  [ -e "$dst/checkpoint.pt" ]
+      rm -rf "$2.tmp" && cp -r "$1" "$2.tmp" && rm -f "$2.tmp/.lock" && mv "$2.tmp" "$2"; }
+  ' _ "$src" "$dst"
+}
+minutes_left() {  # RUN TOTAL_ENV_STEPS: about how long the rest of RUN takes with its
+  # scoring: 15 minutes, plus its env-steps still to train at 550 a second (one lane beside
+  # another, occluded, 2026-12-22)
+  $BIN/python - "$1" "$2" <<'PY'
+import sys
+from pathlib import Path
+from needsrl.experiments.records import counters
+run, total = Path(sys.argv[1]), int(sys.argv[2])
+done = counters(run)["env_steps"] if (run / "checkpoint.pt").exists() else 0
+print(15 + -(-max(total - done, 0) // (550 * 60)))
+PY
 }
 record() {  # OUT RECORDS: `needsrl archive`, one lane at a time (both may keep one sweep)
   flock "$2.lock" $BIN/needsrl archive "$1" --out "$2" || echo "queue: archive $1 failed" >&2
@@ -65,9 +79,9 @@ baseline() {  # MINUTES RUN_NAME
   else echo "queue: baseline $2 failed" >&2
   fi
 }
-# The order is what a session can finish, lowest issue first, with issue 11's comparison
-# (only its BenchMARL runs are left) beside issue 9's probes: both lanes walk this list
-# and skip a run the other lane holds.
+# The order is what a session can finish: issue 11's last runs first (they complete its
+# comparison), then issue 9's probes; both lanes walk this list and skip a run the other
+# lane holds.
 lane() {
   # Issue 11's last BenchMARL runs first: with them its comparison is complete. (10 epochs
   # with the faster critic, occluded_critic_kl, fell with target_kl too: dropped, BENCHMARKS.)
@@ -80,11 +94,12 @@ lane() {
   for s in 0 1 2; do
     run 70 specs/occluded_selfplay_critic.yaml results/occluded_selfplay_critic "base-s$s"
   done
-  # The faster critic at 4M env-steps (seed 0 plateaued from 2M on): 2M more from its 2M
-  # run when that is still here (about 70 minutes with the scoring), else all 4M (130).
+  # The faster critic at 4M env-steps (seed 0's training return peaked at 2.4-2.8M, then
+  # fell back): 2M more from its 2M run when that is still here, else all 4M.
   for s in 1 2; do
-    if grown occluded_critic occluded_critic_long "base-s$s"; then m=70; else m=130; fi
-    run $m specs/occluded_critic_long.yaml results/occluded_critic_long "base-s$s"
+    grow occluded_critic occluded_critic_long "base-s$s" || echo "queue: copy failed" >&2
+    m=$(minutes_left "results/occluded_critic_long/base-s$s" 4000000) || m=140
+    run "$m" specs/occluded_critic_long.yaml results/occluded_critic_long "base-s$s"
   done
   for s in 0 1 2; do run 130 specs/occluded_long.yaml results/occluded_long "base-s$s"; done
 }

@@ -2,7 +2,7 @@
 # budget: results/occluded_critic (critic rate 1e-3, GAE lambda 0.5, trained in occluded)
 # ended at 2M env-steps tied with greedy_pursuit's success against evasive and below its
 # return (0.87 / 19.6 against 0.87 / 28.5, three seeds), its team's training return and its
-# UGV's return still rising over the last 1M (BENCHMARKS.md). The same config and seeds at
+# UGV's return still rising over the last 1M on seeds 0 and 1 (BENCHMARKS.md). The same config and seeds at
 # 4M env-steps, nothing else changed. Nothing anneals with the budget, so a 2M run resumed
 # to 4M is the 4M run: scripts/queue.sh starts each run from a copy of its occluded_critic
 # run folder when one is there (total_env_steps is a resumable field), else from scratch.

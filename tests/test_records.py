@@ -146,6 +146,17 @@ def test_torn_record_files_are_refused_by_name(records, tmp_path):
         read_record(run)
 
 
+def test_a_sweep_with_no_finished_run_archives_nothing(quick_fig4, tmp_path, capsys):
+    # Only its spec would be there: a record of nothing.
+    empty = tmp_path / "empty" / "runs"
+    empty.mkdir(parents=True)
+    shutil.copy(quick_fig4 / "runs" / "sweep.yaml", empty)
+    assert archive_sweep(empty, tmp_path / "rec") == {"archived": [], "uncached": []}
+    assert main(["archive", str(empty), "--out", str(tmp_path / "rec")]) == 0
+    assert "nothing written" in capsys.readouterr().out
+    assert not (tmp_path / "rec").exists()
+
+
 def test_only_finished_runs_are_archived_and_no_train_draws_what_has_finished(
     quick_fig4, tmp_path, capsys
 ):
@@ -156,14 +167,6 @@ def test_only_finished_runs_are_archived_and_no_train_draws_what_has_finished(
     args = ["reproduce", "fig4", "--out", str(part), "--no-train", *QUICK_FIG4]
     for name in ("fig4_eval.json", "fig4b_frame.npz"):
         (part / "runs" / "needs_mode=own-s0" / name).unlink()
-    # A sweep with no finished run leaves no record folder (only its spec would be there).
-    empty = tmp_path / "empty" / "runs"
-    empty.mkdir(parents=True)
-    shutil.copy(quick_fig4 / "runs" / "sweep.yaml", empty)
-    assert archive_sweep(empty, tmp_path / "rec0") == {"archived": [], "uncached": []}
-    assert main(["archive", str(empty), "--out", str(tmp_path / "rec0")]) == 0
-    assert "nothing written" in capsys.readouterr().out
-    assert not (tmp_path / "rec0").exists()
     done = archive_sweep(part / "runs", tmp_path / "rec")
     assert done["uncached"] == ["needs_mode=own-s0"]  # the CLI lists it
     assert main(args) == 2  # None-Needs has no finished run

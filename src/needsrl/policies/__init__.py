@@ -1,5 +1,5 @@
 """Scripted policies for any robot (random_walk, to_destination, evasive, greedy_pursuit,
-intercept, flee, hide).
+intercept, last_seen, flee, hide).
 
 An env driving the target (``target_policy``) holds one policy per world: a name or a class
 (e.g. ``Evasive``) builds a fresh instance for each; a callable instance (e.g.

@@ -3,9 +3,9 @@
 A policy is a callable ``policy(state, agent) -> action`` with ``action`` a float32 ``(2,)``
 in ``[-1, 1]`` (the env's action space), plus ``reset(rng)`` called at each episode start.
 Scripted policies read the privileged :class:`WorldState`; they are baselines and opponents,
-not observers. Any plain function ``f(state, agent)`` can stand in for one. The target's
-scripts are here, the team's pursuers in :mod:`needsrl.policies.pursuit`, and every name in
-:data:`POLICIES`.
+not observers. Any plain function ``f(state, agent)`` can stand in for one. The team's
+pursuers are in :mod:`needsrl.policies.pursuit`, ``hide`` in :mod:`needsrl.policies.cover`,
+the other scripts here, and every name in :data:`POLICIES`.
 
 The action is scaled per axis by the robot's ``max_speed`` (Table 1 gives per-axis limits),
 so a diagonal move can reach ``sqrt(2) * max_speed``; the scripts use that: full speed in a

@@ -182,9 +182,9 @@ def avoidance(state: WorldState, agent: str, influence: float = 1.5) -> np.ndarr
             gap = half - sign * p[axis] - radius
             if gap < influence:
                 push[axis] -= sign * (1.0 - max(gap, 0.0) / influence)
-    mask = layout.tall if agent == UAV else np.ones(len(layout.obstacles), bool)
-    if mask.any():
-        nearest = np.clip(p, layout.lo[mask], layout.hi[mask])  # [N, 2]
+    lo, hi = layout.boxes(aerial=agent == UAV)
+    if len(lo):
+        nearest = np.clip(p, lo, hi)  # [N, 2]
         away = p - nearest
         gap = np.hypot(away[:, 0], away[:, 1]) - radius
         near = gap < influence
@@ -195,14 +195,11 @@ def avoidance(state: WorldState, agent: str, influence: float = 1.5) -> np.ndarr
 
 def blocked(state: WorldState, agent: str, goal: np.ndarray) -> bool:
     """Whether the straight line to ``goal`` crosses an obstacle of the robot's layer."""
-    layout = state.layout
-    mask = layout.tall if agent == UAV else np.ones(len(layout.obstacles), bool)
-    if not mask.any():
+    lo, hi = state.layout.boxes(aerial=agent == UAV)
+    if not len(lo):
         return False
     margin = state.config.robot(agent).radius
-    hits = segment_hits_box(
-        state.positions[agent], np.asarray(goal), layout.lo[mask] - margin, layout.hi[mask] + margin
-    )
+    hits = segment_hits_box(state.positions[agent], np.asarray(goal), lo - margin, hi + margin)
     return bool(hits.any())
 
 

@@ -41,15 +41,22 @@ class Layout:
         """``[N]`` bool: obstacles that reach the UAV's flight band."""
         return self.obstacles[:, 3] > self.flight_altitude
 
+    def boxes(self, aerial: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """Corners ``lo, hi`` (``[M, 2]`` each) of the obstacles of one layer: every obstacle
+        for a ground robot, only the tall ones (``aerial=True``) for the UAV."""
+        if not aerial:
+            return self.lo, self.hi
+        return self.lo[self.tall], self.hi[self.tall]
+
     def clearance(self, points: np.ndarray, aerial: bool = False) -> np.ndarray:
         """Distance from points ``[..., 2]`` to the nearest wall or obstacle of their layer.
 
         ``aerial=True`` ignores obstacles lower than the flight altitude.
         """
         d = wall_distance(points, self.half).min(-1)
-        mask = self.tall if aerial else slice(None)
-        if len(self.obstacles[mask]):
-            d = np.minimum(d, point_box_distance(points, self.lo[mask], self.hi[mask]).min(-1))
+        lo, hi = self.boxes(aerial)
+        if len(lo):
+            d = np.minimum(d, point_box_distance(points, lo, hi).min(-1))
         return d
 
     def grid_clearance(self, centres: np.ndarray, aerial: bool = False) -> np.ndarray:
@@ -61,8 +68,7 @@ class Layout:
         c = np.asarray(centres, dtype=np.float64)
         edge = np.minimum(c + self.half, self.half - c)
         d = np.minimum(edge[:, None], edge[None, :])
-        mask = self.tall if aerial else slice(None)
-        lo, hi = self.lo[mask], self.hi[mask]
+        lo, hi = self.boxes(aerial)
         if len(lo):
             gap_x = np.maximum(np.maximum(lo[:, 0] - c[:, None], c[:, None] - hi[:, 0]), 0.0)
             gap_y = np.maximum(np.maximum(lo[:, 1] - c[:, None], c[:, None] - hi[:, 1]), 0.0)

@@ -335,6 +335,10 @@ def test_a_comparison_trained_in_parts_on_two_machines_reports_from_records(
     finally:
         held.release()
     assert "0 of 6 runs finished" in capfd.readouterr().out
+    # Nothing finished there: a record of it would hold only the spec, so none is written.
+    assert main(["archive", str(tmp_path / "held"), "--out", str(tmp_path / "held-rec")]) == 0
+    assert "nothing written" in capfd.readouterr().out
+    assert not (tmp_path / "held-rec").exists()
     torn = records / "benchmarl" / "ippo-s0" / baselines_records.BENCHMARL_RECORD
     torn.write_text('{"format": "needsrl-benchmarl-record-1", "settings": ')
     capfd.readouterr()

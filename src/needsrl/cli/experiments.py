@@ -154,10 +154,13 @@ def cmd_archive(args: argparse.Namespace) -> int:
 
     comparison = is_comparison(args.sweep)  # reproduce baselines' folder, or a sweep's
     done = (archive_comparison if comparison else archive_sweep)(args.sweep, args.out)
-    if not comparison and not done["archived"]:  # archive_sweep then writes nothing
-        print(f"{args.out}: nothing written, {args.sweep} has no finished run")
-        return 0
-    print(f"{args.out}: records of {len(done['archived'])} finished runs of {args.sweep}")
+    if not done["archived"]:  # then nothing is written: a record of nothing
+        kind = "finished and evaluated" if comparison else "finished"
+        print(f"{args.out}: nothing written, {args.sweep} has no {kind} run")
+        if not done["uncached"]:
+            return 0
+    else:
+        print(f"{args.out}: records of {len(done['archived'])} finished runs of {args.sweep}")
     what, then = (
         ("evaluations", "reproduce baselines --out ... --no-train")
         if comparison

@@ -133,7 +133,8 @@ def archive_comparison(out: str | Path, dest: str | Path) -> dict[str, list[str]
     """A record of every finished and evaluated run of the comparison folder ``out`` in
     ``dest``; returns ``{"archived": names, "uncached": names}``, the second the finished
     runs left out because they have no cached evaluations yet (a record could never be
-    scored: ``reproduce baselines --no-train`` evaluates them)."""
+    scored: ``reproduce baselines --no-train`` evaluates them). With nothing archived
+    nothing is written, as for a sweep (:func:`~needsrl.experiments.records.archive_sweep`)."""
     from needsrl.experiments.records import archive_run
     from needsrl.experiments.sweep import (
         SPEC_FILE,
@@ -150,13 +151,13 @@ def archive_comparison(out: str | Path, dest: str | Path) -> dict[str, list[str]
     if dest.resolve().is_relative_to(out.resolve()):
         raise InputError(f"--out: {dest} is inside the comparison {out}; allowed: another folder")
     finished: list[tuple[str, Path]] = []
+    spec = None
     if (out / NEEDSRL / SPEC_FILE).exists():
         spec = load_spec(out / NEEDSRL / SPEC_FILE)
         check_spec_file(dest / NEEDSRL, spec)  # records of one comparison only
         for r in plan(spec, out / NEEDSRL / SPEC_FILE):
             if run_status(out / NEEDSRL / r.name, r.config)[1]:
                 finished.append((f"{NEEDSRL}/{r.name}", out / NEEDSRL / r.name))
-        save_spec(spec, dest / NEEDSRL)
     finished += [
         (f"{BENCHMARL}/{run.name}", run)
         for run in _run_folders(out / BENCHMARL)
@@ -172,6 +173,8 @@ def archive_comparison(out: str | Path, dest: str | Path) -> dict[str, list[str]
         else:
             _archive_benchmarl(run, dest / name)
             archived.append(name)
+    if archived and spec is not None:  # the spec marks the folder as a comparison's record
+        save_spec(spec, dest / NEEDSRL)
     return {"archived": archived, "uncached": uncached}
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from itertools import pairwise
+
 import numpy as np
 from conftest import place
 
@@ -111,3 +113,27 @@ def test_hide_stands_still_once_hidden():
     finally:
         env.close()
     assert still >= 5, still
+
+
+def test_no_cover_is_searched_for_again_only_once_the_uav_moves(monkeypatch):
+    from needsrl.policies import cover
+
+    calls = []
+
+    def nowhere_unseen(state, centres, buffer):
+        calls.append(state.positions[UAV].copy())
+        return np.zeros((len(centres), len(centres)), bool)
+
+    monkeypatch.setattr(cover, "unseen_cells", nowhere_unseen)
+    env = make_env(EnvConfig.preset("occluded"), target_policy="hide")
+    try:
+        env.reset(seed=5)
+        for _ in range(10):  # the UAV still: one search, not one a step
+            env.step({a: np.zeros(2, np.float32) for a in env.agents})
+        assert len(calls) == 1
+        for _ in range(3):  # 3.5 m/s for 0.1 s a step: past `replan` (0.5 m) every 2 steps
+            env.step({a: np.array([1, 0], np.float32) for a in env.agents})
+        assert len(calls) >= 2
+        assert all(np.hypot(*(b - a)) >= 0.5 for a, b in pairwise(calls))
+    finally:
+        env.close()

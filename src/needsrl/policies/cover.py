@@ -76,6 +76,9 @@ class Hide:
         self.cone_margin = cone_margin
         self.field: CostField | None = None
         self.seen_from: np.ndarray | None = None
+        """Where the UAV was when the cover was last found (None: not yet this episode)."""
+        self.found_in: object = None
+        """The layout that cover was found in."""
         self.free: tuple[object, np.ndarray, np.ndarray] | None = None
         """(layout, grid centres, free cells): the layout's part of the cover, kept while
         the layout is the same (the cover is found again every few steps)."""
@@ -83,13 +86,16 @@ class Hide:
     def reset(self, rng: np.random.Generator) -> None:
         self.field = None
         self.seen_from = None
+        self.found_in = None
 
     def _cover_field(self, state: WorldState) -> CostField | None:
         """Path costs to the nearest cover, or None when there is no cover at all."""
         uav = state.positions[UAV]
+        # Judged by where the cover was found from, not by the field: "no cover" holds
+        # until the UAV moves too, rather than being searched for again every step.
         stale = (
-            self.field is None
-            or self.field.layout is not state.layout
+            self.seen_from is None
+            or self.found_in is not state.layout
             or float(np.hypot(*(uav - self.seen_from))) >= self.replan
         )
         if not stale:
@@ -108,7 +114,7 @@ class Hide:
         if not cover.any():
             cover = unseen & free
         i, j = np.nonzero(cover)
-        self.seen_from = uav.copy()
+        self.seen_from, self.found_in = uav.copy(), layout
         self.field = None
         if len(i):
             goals = np.stack([centres[i], centres[j]], 1)

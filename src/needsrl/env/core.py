@@ -293,6 +293,12 @@ class TrackingCore:
                 extra = np.stack(
                     [sees, cos_h[:, iT] * sees, sin_h[:, iT] * sees, rel[:, 0], rel[:, 1]], 1
                 )
+                if cfg.share_sighting:  # the teammate's sighting, over the link
+                    j = ROBOTS.index(UGV if a == UAV else UAV)
+                    told = (in_view[:, j] & comm_link).astype(np.float64)
+                    reach = cfg.comm_range + cfg.uav.obs_range
+                    shared = (p[:, iT] - p[:, i]) * (told / reach)[:, None]
+                    extra = np.concatenate([extra, told[:, None], shared], 1)
             o = {
                 "map": maps[a],
                 "vector": np.concatenate([base[:, i], extra], 1).astype(np.float32),

@@ -28,6 +28,11 @@ PURSUERS_VECTOR = ("uav_dx", "uav_dy", "ugv_dx", "ugv_dy")
 """Appended to the target's ``"vector"`` with ``EnvConfig.target_knows_pursuers`` (a
 privileged measuring tool): each team robot's offset from it in world axes / comm_range,
 clipped to [-1, 1]."""
+SHARED_SIGHTING = ("mate_sees_target", "shared_target_dx", "shared_target_dy")
+"""Appended to a team robot's ``"vector"`` with ``EnvConfig.share_sighting``: 1 while the
+linked teammate sees the target, and the target's offset from this robot by the teammate's
+sighting (the teammate's offset plus its sighting) in world axes / (comm_range +
+uav.obs_range), the farthest such a sighting can be; zeros otherwise."""
 OWN_NEEDS = ("N_E", "N_R", "N_G", "share_E", "share_R", "share_G")
 """``"own_needs"``: the robot's raw ERG needs (Eqs. 1-5) and its need shares."""
 COMM = (
@@ -100,6 +105,9 @@ def observation_space(
     else:
         low = np.array([-1] * 6 + [0, -1, -1, -1, -1], np.float32)
         high = np.ones(len(TEAM_VECTOR), np.float32)
+        if config.share_sighting:
+            low = np.concatenate([low, np.array([0, -1, -1], np.float32)])
+            high = np.concatenate([high, np.ones(len(SHARED_SIGHTING), np.float32)])
     parts: dict[str, spaces.Space] = {
         "map": map_space(sensors[agent]),
         "vector": spaces.Box(low, high, dtype=np.float32),

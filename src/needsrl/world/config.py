@@ -163,6 +163,8 @@ class EnvConfig:
     """What the target's reward negates: total (Eq. 7's -r_total, the team's whole reward) or tracking (only the team's growth terms, epsilon_1 N_G_A + epsilon_2 N_G_G, its tracking of the target; the team's existence and relatedness terms, mostly its own hazards and link, stay out, though the target is one of the UGV's hazards) or none (no zero-sum term: the target's own needs alone). tracking and none are measuring options (BENCHMARKS.md, issue 9)."""
     target_knows_pursuers: bool = False
     """Privileged, for measuring only: the target's vector also holds UAV's and UGV's offsets (spaces.PURSUERS_VECTOR), to tell how much its narrow camera limits its evasion (BENCHMARKS.md)."""
+    share_sighting: bool = False
+    """The link also carries each team robot's sighting of the target: a team robot's vector gains spaces.SHARED_SIGHTING, whether its linked teammate sees the target and the target's offset from this robot by that sighting / (comm_range + uav.obs_range). An extension of the paper's exchange of observations ("complementing observational information"), in world axes as the robot's own sighting; off in every preset (BENCHMARKS.md, issue 9)."""
     target_policy: str | None = None
     """Name of a scripted policy that drives the target inside the env; None: it is an agent."""
     scenario: str = "paper"

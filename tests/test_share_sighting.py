@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import torch
+from conftest import place
 from pettingzoo.test import parallel_api_test
 
 from needsrl import TARGET, UAV, UGV, EnvConfig, make_env, make_vector_env
@@ -15,7 +16,9 @@ SHARED = slice(len(TEAM_VECTOR), len(TEAM_VECTOR) + len(SHARED_SIGHTING))
 
 
 def test_off_by_default_and_in_the_team_vector_only_when_on():
-    assert make_env(EnvConfig()).observation_space(UGV)["vector"].shape == (len(TEAM_VECTOR),)
+    env = make_env(EnvConfig())
+    assert env.observation_space(UGV)["vector"].shape == (len(TEAM_VECTOR),)
+    env.close()
     env = make_env(EnvConfig.preset("occluded", share_sighting=True))
     for a in (UAV, UGV):
         assert env.observation_space(a)["vector"].shape == (len(TEAM_VECTOR) + 3,)
@@ -69,3 +72,23 @@ def test_the_networks_take_the_wider_vector():
     env.close()
     for d in dec.values():
         assert torch.isfinite(d.action).all()
+
+
+def test_a_sighting_at_the_far_edge_of_the_link_stays_inside_the_space():
+    """The UAV sees the target 9.9 m away, the UGV 14.9 m beyond the UAV on the far side:
+    the farthest the UGV can be told of, inside its Box (and, in an empty arena, seen)."""
+    cfg = EnvConfig(share_sighting=True, n_obstacles=0, arena_size=40.0)
+    env = make_env(cfg)
+    try:
+        env.reset(seed=0)
+        place(env, [[0.0, 0.0], [-14.9, 0.0], [9.9, 0.0]])
+        obs, *_ = env.step({a: np.zeros(2, np.float32) for a in env.agents})
+        p = env.world_state().positions
+        block = obs[UGV]["vector"][SHARED]
+        assert block[0] == 1, "the UAV sees the target and the link is up"
+        assert obs[UGV]["vector"] in env.observation_space(UGV)["vector"]
+        reach = cfg.comm_range + cfg.uav.obs_range
+        np.testing.assert_allclose(block[1:] * reach, p[TARGET] - p[UGV], atol=1e-5)
+        assert abs(block[1]) > 0.95  # at the edge: the scale leaves no room to spare
+    finally:
+        env.close()

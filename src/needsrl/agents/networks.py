@@ -203,7 +203,7 @@ class RobotNetwork(nn.Module):
             if part is not None:
                 _init_weights(part)
         # Each input block of the MLP gets its own orthogonal columns: with one matrix the
-        # 11 vector features, where the target's offset is, would weigh ~1/50 of the 576
+        # 11-14 vector features, where the target's offset is, would weigh ~1/50 of the 576
         # map features, and the few needs inputs less still.
         first = self.mlp[0].weight.data
         for block in torch.split(first, blocks, dim=1):

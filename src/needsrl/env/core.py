@@ -296,7 +296,7 @@ class TrackingCore:
                 if cfg.share_sighting:  # the teammate's sighting, over the link
                     j = ROBOTS.index(UGV if a == UAV else UAV)
                     told = (in_view[:, j] & comm_link).astype(np.float64)
-                    reach = cfg.comm_range + cfg.uav.obs_range
+                    reach = cfg.comm_range + max(cfg.uav.obs_range, cfg.ugv.obs_range)
                     shared = (p[:, iT] - p[:, i]) * (told / reach)[:, None]
                     extra = np.concatenate([extra, told[:, None], shared], 1)
             o = {

@@ -31,8 +31,9 @@ clipped to [-1, 1]."""
 SHARED_SIGHTING = ("mate_sees_target", "shared_target_dx", "shared_target_dy")
 """Appended to a team robot's ``"vector"`` with ``EnvConfig.share_sighting``: 1 while the
 linked teammate sees the target, and the target's offset from this robot by the teammate's
-sighting (the teammate's offset plus its sighting) in world axes / (comm_range +
-uav.obs_range), the farthest such a sighting can be; zeros otherwise."""
+sighting (the teammate's offset plus its sighting) in world axes / (comm_range + the
+longer of the UAV's and the UGV's obs_range), farther than any sighting over the link can
+be; zeros otherwise."""
 OWN_NEEDS = ("N_E", "N_R", "N_G", "share_E", "share_R", "share_G")
 """``"own_needs"``: the robot's raw ERG needs (Eqs. 1-5) and its need shares."""
 COMM = (

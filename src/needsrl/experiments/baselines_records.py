@@ -163,18 +163,13 @@ def archive_comparison(out: str | Path, dest: str | Path) -> dict[str, list[str]
         for run in _run_folders(out / BENCHMARL)
         if saved_benchmarl(run) is not None
     ]
-    archived, uncached = [], []
+    uncached = [name for name, run in finished if not (run / EVAL_FILE).exists()]
+    archived = [name for name, _ in finished if name not in uncached]
+    if archived and spec is not None:  # first: the spec marks the folder as a comparison's
+        save_spec(spec, dest / NEEDSRL)  # record, even if the copies below are cut short
     for name, run in finished:
-        if not (run / EVAL_FILE).exists():
-            uncached.append(name)
-        elif name.startswith(NEEDSRL):
-            archive_run(run, dest / name)
-            archived.append(name)
-        else:
-            _archive_benchmarl(run, dest / name)
-            archived.append(name)
-    if archived and spec is not None:  # the spec marks the folder as a comparison's record
-        save_spec(spec, dest / NEEDSRL)
+        if name in archived:
+            (archive_run if name.startswith(NEEDSRL) else _archive_benchmarl)(run, dest / name)
     return {"archived": archived, "uncached": uncached}
 
 

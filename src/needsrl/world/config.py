@@ -164,7 +164,7 @@ class EnvConfig:
     target_knows_pursuers: bool = False
     """Privileged, for measuring only: the target's vector also holds UAV's and UGV's offsets (spaces.PURSUERS_VECTOR), to tell how much its narrow camera limits its evasion (BENCHMARKS.md)."""
     share_sighting: bool = False
-    """The link also carries each team robot's sighting of the target: a team robot's vector gains spaces.SHARED_SIGHTING, whether its linked teammate sees the target and the target's offset from this robot by that sighting / (comm_range + uav.obs_range). An extension of the paper's exchange of observations ("complementing observational information"), in world axes as the robot's own sighting; off in every preset (BENCHMARKS.md, issue 9)."""
+    """The link also carries each team robot's sighting of the target: a team robot's vector gains spaces.SHARED_SIGHTING, whether its linked teammate sees the target and the target's offset from this robot by that sighting / (comm_range + the longer obs_range of the two). An extension of the paper's exchange of observations ("complementing observational information"), in world axes as the robot's own sighting; off in every preset (BENCHMARKS.md, issue 9)."""
     target_policy: str | None = None
     """Name of a scripted policy that drives the target inside the env; None: it is an agent."""
     scenario: str = "paper"

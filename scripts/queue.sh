@@ -18,7 +18,7 @@ rm -f "$STOP"
 # records/NAME), as finished runs. Fig. 4, occluded_lambda and occluded_selfplay are
 # complete (their records hold every score); occluded_critic is here for its run folders
 # (the 4M runs grow from them) and the final scoring; the others are still to train.
-for name in occluded_critic occluded_critic_ent occluded_shared_sight occluded_critic_long occluded_selfplay_critic occluded_long baselines; do
+for name in occluded_critic occluded_critic_ent occluded_shared_sight occluded_critic_long occluded_selfplay_critic occluded_long; do
   into=results/$name
   [ ! -e records/$name/sweep.yaml ] && [ ! -e records/$name/needsrl/sweep.yaml ] &&
     [ ! -d records/$name/benchmarl ] || $BIN/needsrl restore records/$name --into $into
@@ -39,61 +39,49 @@ run() {  # MINUTES SPEC OUT RUN_NAME: the run, then at once its record, its scor
   score_contest "$name" "$4" || echo "queue: scoring $name/$4 failed" >&2
   record "$3" "records/$name"
 }
-grow() {  # FROM TO RUN_NAME: results/TO/RUN_NAME starts as a copy of results/FROM/RUN_NAME
-  # when that still has its networks (FROM's run, finished at a smaller budget), to train on
-  # to TO's budget; without one the run trains from scratch. Nothing anneals with
-  # total_env_steps, a resumable field, so the grown run is the run at the larger budget.
+grow() {  # FROM TO: run folder TO starts as a copy of run folder FROM when that still has
+  # its networks (the same config finished at a smaller budget), to train on to TO's budget;
+  # without one the run trains from scratch. Nothing anneals with total_env_steps, a
+  # resumable field, so the grown run is the run at the larger budget.
   # One lane copies at a time; a copy cut short is thrown away, never moved into place.
-  local src=results/$1/$3 dst=results/$2/$3
-  mkdir -p "results/$2"
-  flock "results/$2.copy.lock" bash -c '
+  local src=$1 dst=$2
+  mkdir -p "$(dirname "$dst")"
+  flock "$(dirname "$dst").copy.lock" bash -c '
     [ -e "$2" ] || [ ! -e "$1/checkpoint.pt" ] || {
       rm -rf "$2.tmp" && cp -r "$1" "$2.tmp" && rm -f "$2.tmp/.lock" && mv "$2.tmp" "$2"; }
   ' _ "$src" "$dst"
 }
 minutes_left() {  # RUN TOTAL_ENV_STEPS: about how long the rest of RUN takes with its
-  # scoring: 15 minutes, plus its env-steps still to train at 550 a second (one lane beside
-  # another, occluded, 2026-12-22)
+  # scoring: 12 minutes, plus its env-steps still to train at 600 a second (one lane beside
+  # another, occluded: 550-760 on 2026-12-22 and 23)
   $BIN/python - "$1" "$2" <<'PY'
 import sys
 from pathlib import Path
 from needsrl.experiments.records import counters
 run, total = Path(sys.argv[1]), int(sys.argv[2])
 done = counters(run)["env_steps"] if (run / "checkpoint.pt").exists() else 0
-print(15 + -(-max(total - done, 0) // (550 * 60)))
+print(12 + -(-max(total - done, 0) // (600 * 60)))
 PY
 }
 record() {  # OUT RECORDS: `needsrl archive`, one lane at a time (both may keep one sweep)
   flock "$2.lock" $BIN/needsrl archive "$1" --out "$2" || echo "queue: archive $1 failed" >&2
 }
-# A run of issue 11's comparison (`reproduce baselines`, its default budget: 300k
-# env-steps); a run the other lane trains is left to it. needsrl's take about 8 minutes a
-# lane; BenchMARL's, at its own recipe (675 optimiser steps a batch, 50 iterations of 6,000
-# frames), with two lanes busy on 2026-12-22: IPPO about 122-135 s an iteration (its
-# critics read the flattened maps), MAPPO about 90-105 (its critic reads the state); then
-# 100 evaluation episodes per opponent. A failed run is said and the lane goes on.
-baseline() {  # MINUTES RUN_NAME
-  fits "$1" || return 0
-  if $BIN/needsrl reproduce baselines --out results/baselines --workers 1 --quiet --only "$2"
-  then record results/baselines records/baselines  # kept at once
-  else echo "queue: baseline $2 failed" >&2
-  fi
-}
-# The order is what a session can finish: issue 11's last runs first (they complete its
-# comparison), then issue 9's probes; both lanes walk this list and skip a run the other
-# lane holds.
+# The order is what a session can finish; both lanes walk this list and skip a run the
+# other lane holds. (Issue 11's comparison is complete: records/baselines.)
 lane() {
-  # Issue 11's last BenchMARL runs first: with them its comparison is complete. (10 epochs
-  # with the faster critic, occluded_critic_kl, fell with target_kl too: dropped, BENCHMARKS.)
-  baseline 125 ippo-s1
-  baseline 125 ippo-s2
-  baseline 95 mappo-s2
-  # Issue 9: the faster critic with an entropy bonus (its policies' entropy falls all run
-  # long without one), seed by seed beside its twin with the teammate's sighting shared
-  # (specs/occluded_shared_sight.yaml), then the faster critic's self-play twin.
+  # Issue 9: the teammate's sighting shared (specs/occluded_shared_sight.yaml), three seeds
+  # first: its seed 0 probe at 1M env-steps (results/probe_shared_s0, the spec's config but
+  # the budget) passed greedy_pursuit's return; seed 0 grows from it when it is still here.
+  grow results/probe_shared_s0 results/occluded_shared_sight/base-s0 || echo "queue: copy failed" >&2
   for s in 0 1 2; do
-    run 70 specs/occluded_shared_sight.yaml results/occluded_shared_sight "base-s$s"
-    run 70 specs/occluded_critic_ent.yaml results/occluded_critic_ent "base-s$s"
+    m=$(minutes_left "results/occluded_shared_sight/base-s$s" 2000000) || m=75
+    run "$m" specs/occluded_shared_sight.yaml results/occluded_shared_sight "base-s$s"
+  done
+  # Its twin without the shared sighting (the faster critic with an entropy bonus: its
+  # policies' entropy falls all run long without one); seed 0 finished 2026-12-23.
+  for s in 1 2; do
+    m=$(minutes_left "results/occluded_critic_ent/base-s$s" 2000000) || m=75
+    run "$m" specs/occluded_critic_ent.yaml results/occluded_critic_ent "base-s$s"
   done
   for s in 0 1 2; do
     run 70 specs/occluded_selfplay_critic.yaml results/occluded_selfplay_critic "base-s$s"
@@ -101,7 +89,8 @@ lane() {
   # The faster critic at 4M env-steps (seed 0's training return peaked at 2.4-2.8M, then
   # fell back): 2M more from its 2M run when that is still here, else all 4M.
   for s in 1 2; do
-    grow occluded_critic occluded_critic_long "base-s$s" || echo "queue: copy failed" >&2
+    grow "results/occluded_critic/base-s$s" "results/occluded_critic_long/base-s$s" ||
+      echo "queue: copy failed" >&2
     m=$(minutes_left "results/occluded_critic_long/base-s$s" 4000000) || m=140
     run "$m" specs/occluded_critic_long.yaml results/occluded_critic_long "base-s$s"
   done
@@ -151,7 +140,3 @@ for name in occluded_critic occluded_critic_ent occluded_shared_sight occluded_c
   score_contest $name || echo "queue: scoring $name failed" >&2
   record results/$name records/$name
 done
-if [ -d results/baselines ]; then  # evaluates the finished runs: progress.md, or the report
-  $BIN/needsrl reproduce baselines --out results/baselines --no-train --quiet || true
-  record results/baselines records/baselines
-fi

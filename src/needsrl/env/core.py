@@ -273,7 +273,7 @@ class TrackingCore:
         )  # [B, 3, 6]
         obs: dict[str, dict[str, np.ndarray]] = {}
         for a in self.agents:
-            i = ROBOTS.index(a)
+            i, mate = ROBOTS.index(a), S.MATES[a]  # the target has no mate
             # Offsets are in world axes, the frame of the velocity action (the ground robots'
             # cameras turn with their motion; a goal in that turning frame would make "go
             # there" a rotation that the policy must learn from the heading).
@@ -294,8 +294,7 @@ class TrackingCore:
                     [sees, cos_h[:, iT] * sees, sin_h[:, iT] * sees, rel[:, 0], rel[:, 1]], 1
                 )
                 if cfg.share_sighting:  # the teammate's sighting, over the link
-                    j = ROBOTS.index(UGV if a == UAV else UAV)
-                    told = (in_view[:, j] & comm_link).astype(np.float64)
+                    told = (in_view[:, ROBOTS.index(mate)] & comm_link).astype(np.float64)
                     reach = cfg.comm_range + max(cfg.uav.obs_range, cfg.ugv.obs_range)
                     shared = (p[:, iT] - p[:, i]) * (told / reach)[:, None]
                     extra = np.concatenate([extra, told[:, None], shared], 1)
@@ -304,8 +303,7 @@ class TrackingCore:
                 "vector": np.concatenate([base[:, i], extra], 1).astype(np.float32),
                 "own_needs": own[:, i],
             }
-            if a != TARGET:
-                mate = UGV if a == UAV else UAV
+            if mate is not None:
                 link = comm_link.astype(np.float32)
                 o["comm_map"] = maps[mate] * comm_link[:, None, None, None].astype(np.uint8)
                 j = ROBOTS.index(mate)

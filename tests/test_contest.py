@@ -223,6 +223,15 @@ def test_bench_contest_scores_every_match_on_every_layout_family(tiny_run, tmp_p
     evasive = next(r for r in rows if r["match"] == "team vs evasive")
     by_need = " / ".join(f"{evasive['terms'][k]:.1f}" for k in NEED_TERMS)
     assert f"| {evasive['team_return']:.1f} | {by_need} |" in table
+    # Two sweeps' runs of one name are two groups, labelled by folder, compared by Welch.
+    for folder in ("sweep_a", "sweep_b"):
+        (tmp_path / folder).mkdir()
+        (tmp_path / folder / "base-s0").symlink_to(tmp_path / "record-s0")
+    both = run_contest_bench([tmp_path / "sweep_a/base-s0", tmp_path / "sweep_b/base-s0"], 1)
+    assert "| sweep_a/base-s0 | team vs evasive | training layouts |" in both
+    assert "\nsweep_b/base-s0: " in both  # the footer, under the same label
+    assert "Each group minus sweep_a/base (the first given)" in both
+    assert "| sweep_b/base | team vs evasive | training layouts | 0.00 | - | 0.0 | - |" in both
 
 
 def test_intervals_over_seeds_are_students_t():

@@ -8,12 +8,17 @@ scores on the same episodes stand beside them as the yardstick. All episodes use
 evaluation seeds (``EVAL_SEED`` on): no run trained or was selected on them, and best.pt is
 not used (it is selected against ``select_target``, one of the targets here), so every
 number is of the last networks. Runs named ``NAME-sSEED`` are also summarised per ``NAME``
-over their seeds: the mean and a 95% Student's t interval (``stats.mean_interval``).
+over their seeds: the mean and a 95% Student's t interval (``stats.mean_interval``), of the
+scores and of their margin over the scripted team. Runs of two sweeps share names
+(``base-s0``), so a name given by runs of more than one folder is labelled ``FOLDER/NAME``.
+With more than one group, each later group is compared with the first by Welch's
+interval: ``needsrl bench contest --runs A/base-s0 A/base-s1 ... B/base-s0 ...``.
 """
 
 from __future__ import annotations
 
 import json
+import os
 import re
 from collections import defaultdict
 from pathlib import Path
@@ -24,7 +29,7 @@ from needsrl.configs import apply_overrides, cached_json, load_yaml, to_dict
 from needsrl.experiments.episodes import NEED_TERMS
 from needsrl.experiments.evaluate import evaluate_run, evaluate_scripted, load_run
 from needsrl.experiments.records import CONTEST_FILE, counters
-from needsrl.experiments.stats import RATE, mean_interval
+from needsrl.experiments.stats import RATE, format_interval, mean_interval, t_interval, welch_p
 from needsrl.training.config import TrainConfig
 
 LAYOUT_FAMILIES: dict[str, dict[str, Any]] = {
@@ -88,8 +93,22 @@ def contest_results(run: Path, episodes: int) -> list[dict[str, Any]]:
 
 
 def _names(run: Path) -> dict[str, str]:
-    """A run's label and its group over seeds (the name without ``-sSEED``)."""
-    return {"run": run.name, "group": re.sub(r"-s\d+$", "", run.name)}
+    """A run's name, its group over seeds (the name without ``-sSEED``) and the name of the
+    folder that holds it (as given: a linked run keeps the folder it is linked from)."""
+    folder = Path(os.path.abspath(run)).parent.name
+    return {"run": run.name, "group": re.sub(r"-s\d+$", "", run.name), "folder": folder}
+
+
+def label_groups(results: list[dict[str, Any]]) -> None:
+    """Sets each row's ``label`` (its run) and ``group_label``: the name, or ``FOLDER/NAME``
+    where runs of more than one folder give the same group name (two sweeps' ``base``)."""
+    folders: dict[str, set[str]] = defaultdict(set)
+    for r in results:
+        folders[r["group"]].add(r.get("folder", ""))
+    for r in results:
+        shared = len(folders[r["group"]]) > 1
+        r["label"] = f"{r['folder']}/{r['run']}" if shared else r["run"]
+        r["group_label"] = f"{r['folder']}/{r['group']}" if shared else r["group"]
 
 
 def _row(run: Path, match: str, world: str, learned: dict, scripted: dict) -> dict[str, Any]:
@@ -126,6 +145,7 @@ def _terms(terms: dict[str, float] | None) -> str:
 def run_contest_bench(runs: list[Path], episodes: int = 100) -> str:
     """Per-run rows of :func:`contest_results`, then the per-group summary over seeds."""
     results = [row for run in runs for row in contest_results(run, episodes)]
+    label_groups(results)
     lines = [
         f"Machine: {machine()}",
         "",
@@ -142,33 +162,85 @@ def run_contest_bench(runs: list[Path], episodes: int = 100) -> str:
         "|---|---|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
     lines += [
-        f"| {r['run']} | {r['match']} | {r['layouts']} | {r['success']:.2f} | "
+        f"| {r['label']} | {r['match']} | {r['layouts']} | {r['success']:.2f} | "
         f"{r['team_return']:.1f} | {_terms(r.get('terms'))} | {_sees(r)} | "
         f"{r['scripted_success']:.2f} | {r['scripted_return']:.1f} | "
         f"{_terms(r.get('scripted_terms'))} |"
         for r in results
     ]
-    cells: dict[tuple[str, str, str], list[dict]] = defaultdict(list)
-    for r in results:
-        cells[r["group"], r["match"], r["layouts"]].append(r)
-    lines += [
-        "",
-        "Over seeds: mean and 95% Student's t interval (scipy.stats.ttest_1samp).",
-        "",
-        "| runs | seeds | match | layouts | success | team return |",
-        "|---|---:|---|---|---:|---:|",
-    ]
-    for (group, match, world), rows in cells.items():
-        lines.append(
-            f"| {group} | {len(rows)} | {match} | {world} | "
-            f"{mean_interval([r['success'] for r in rows], bounds=RATE)} | "
-            f"{mean_interval([r['team_return'] for r in rows])} |"
-        )
+    lines += summary_lines(results)
+    labels = {(r["folder"], r["run"]): r["label"] for r in results}
     for run in runs:  # from config.yaml and the counters: a run record has no networks
         cfg = load_yaml(TrainConfig, Path(run) / "config.yaml")
+        names = _names(run)
         lines.append(
-            f"\n{run.name}: {counters(run)['env_steps']:,} env-steps, scenario "
+            f"\n{labels.get((names['folder'], run.name), run.name)}: "
+            f"{counters(run)['env_steps']:,} env-steps, scenario "
             f"{cfg.env.scenario}, seed {cfg.seed}, sparring {cfg.sparring_worlds} / target "
             f"sparring {cfg.target_sparring_worlds} of {cfg.num_envs} worlds."
         )
     return "\n".join(lines)
+
+
+def summary_lines(results: list[dict[str, Any]]) -> list[str]:
+    """The tables over seeds of rows labelled by :func:`label_groups`: each group's mean
+    scores and margins over the scripted team, then each later group minus the first."""
+    cells: dict[tuple[str, str, str], list[dict]] = defaultdict(list)
+    for r in results:
+        cells[r["group_label"], r["match"], r["layouts"]].append(r)
+    lines = [
+        "",
+        "Over seeds: mean and 95% Student's t interval (scipy.stats.ttest_1samp). Minus "
+        "scripted: each seed's score less the scripted team's on the same episodes (for the "
+        "target's row: greedy_pursuit against the learned target less against evasive, so "
+        "below zero is a target that evades more than evasive).",
+        "",
+        "| runs | seeds | match | layouts | success | team return | success minus scripted "
+        "| return minus scripted |",
+        "|---|---:|---|---|---:|---:|---:|---:|",
+    ]
+    for (group, match, world), rows in cells.items():
+        success, ret = _column(rows, "success"), _column(rows, "team_return")
+        lines.append(
+            f"| {group} | {len(rows)} | {match} | {world} | "
+            f"{mean_interval(success, bounds=RATE)} | {mean_interval(ret)} | "
+            f"{mean_interval(_margin(rows, 'success'), bounds=(-1.0, 1.0))} | "
+            f"{mean_interval(_margin(rows, 'return'))} |"
+        )
+    groups = list(dict.fromkeys(r["group_label"] for r in results))
+    if len(groups) < 2:
+        return lines
+    lines += [
+        "",
+        f"Each group minus {groups[0]} (the first given): the difference of the means over "
+        "seeds with Welch's 95% t interval and p value (scipy.stats.ttest_ind, equal_var="
+        "False); no interval with one seed on either side.",
+        "",
+        "| runs | match | layouts | success | p | team return | p |",
+        "|---|---|---|---:|---:|---:|---:|",
+    ]
+    for group in groups[1:]:
+        for (g, match, world), rows in cells.items():
+            first = cells.get((groups[0], match, world))
+            if g != group or not first:
+                continue
+            diffs = []
+            for key, bounds, digits in (("success", (-1.0, 1.0), 2), ("team_return", None, 1)):
+                x, y = _column(rows, key), _column(first, key)
+                p = welch_p(x, y)
+                diffs += [
+                    format_interval(t_interval(x, y, bounds=bounds), digits),
+                    "-" if p != p else f"{p:.2f}",
+                ]
+            lines.append(f"| {group} | {match} | {world} | " + " | ".join(diffs) + " |")
+    return lines
+
+
+def _column(rows: list[dict[str, Any]], key: str) -> list[float]:
+    return [r[key] for r in rows]
+
+
+def _margin(rows: list[dict[str, Any]], key: str) -> list[float]:
+    """Each row's ``success`` or ``return`` less the scripted team's on the same episodes."""
+    own = "success" if key == "success" else "team_return"
+    return [r[own] - r[f"scripted_{key}"] for r in rows]

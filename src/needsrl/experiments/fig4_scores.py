@@ -22,7 +22,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from needsrl.experiments.stats import RATE, bh_q, t_interval, welch_p
+from needsrl.experiments.stats import RATE, bh_q, format_interval, t_interval, welch_p
 
 LABELS = {"all": "All-Needs", "own": "Own-Needs", "others": "Others-Needs", "none": "None-Needs"}
 OPPONENT_LABELS = {"self": "its own learned target", "evasive": "`evasive`", "flee": "`flee`"}
@@ -34,14 +34,6 @@ METRICS = {
 
 Evaluations = Mapping[str, Sequence[Mapping[str, Mapping[str, float]]]]
 """variant -> one evaluation per seed: opponent -> metric -> value (``fig4.evaluations``)."""
-
-
-def _fmt(stat: tuple, digits: int) -> str:
-    value, low, high = stat
-    f = f"{{:.{digits}f}}"
-    if low != low:  # NaN: too few seeds for an interval
-        return f.format(value)
-    return f"{f.format(value)} [{f.format(low)}, {f.format(high)}]"
 
 
 def fig4_scores(evals: Evaluations, opponents: Sequence[str]) -> dict[str, Any]:
@@ -110,9 +102,9 @@ def scores_markdown(scores: Mapping[str, Any]) -> str:
         for v in variants:
             cells = [LABELS.get(v, v), str(len(variants[v][3]))]
             for m, (_, _, _, digits) in METRICS.items():
-                cells.append(_fmt(by_metric[m]["variants"][v][:3], digits))
+                cells.append(format_interval(by_metric[m]["variants"][v][:3], digits))
                 diff = by_metric[m]["all_minus"].get(v)
-                cells.append("" if diff is None else _fmt(diff, digits))
+                cells.append("" if diff is None else format_interval(diff, digits))
             lines.append("| " + " | ".join(cells) + " |")
         lines.append("")
     return "\n".join(lines) + "\n" + comparisons_markdown(scores)

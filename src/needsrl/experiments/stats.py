@@ -60,6 +60,15 @@ def _t_interval(x: Sequence[float], y: Sequence[float] | None) -> tuple:
     return value, float(ci.low), float(ci.high)
 
 
+def format_interval(stat: tuple, digits: int = 2) -> str:
+    """``value [low, high]`` of a :func:`t_interval` result (no interval, NaN: the value)."""
+    value, low, high = stat
+    f = f"{{:.{digits}f}}"
+    if low != low:  # NaN: too few seeds for an interval
+        return f.format(value)
+    return f"{f.format(value)} [{f.format(low)}, {f.format(high)}]"
+
+
 def mean_interval(
     values: Sequence[float], digits: int = 2, bounds: tuple[float, float] | None = None
 ) -> str:

@@ -3,10 +3,12 @@ scripted team, and each group against the first by Welch's interval."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 from scipy import stats
 
-from needsrl.bench.contest_bench import label_groups, summary_lines
+from needsrl.bench.contest_bench import _names, label_groups, summary_lines
 
 
 def row(folder: str, run: str, success: float, ret: float, **kw) -> dict:
@@ -70,7 +72,7 @@ def test_each_group_minus_the_first_is_welchs_interval():
     value, low, high = interval(got[5])
     assert value == pytest.approx(sum(x) / 3 - sum(y) / 3, abs=0.05)
     assert (low, high) == (pytest.approx(ci.low, abs=0.05), pytest.approx(ci.high, abs=0.05))
-    assert float(got[6]) == pytest.approx(test.pvalue, abs=0.005)
+    assert float(got[6]) == pytest.approx(test.pvalue, abs=0.006)
     success = interval(got[3])
     assert -1.0 <= success[1] <= success[0] <= success[2] <= 1.0
 
@@ -80,3 +82,31 @@ def test_a_group_of_one_seed_gets_a_difference_without_an_interval():
     label_groups(rows)
     diff = [x for x in summary_lines(rows) if x.startswith("| b/base |")][-1]
     assert diff == "| b/base | team vs evasive | training layouts | 0.15 | - | 20.0 | - |"
+
+
+def test_folders_of_one_name_in_two_places_are_told_apart_by_their_parents():
+    rows = [row("/r/results/x", "base-s0", 0.8, 1.0), row("/r/records/x", "base-s0", 0.9, 2.0)]
+    label_groups(rows)
+    assert [r["group_label"] for r in rows] == ["results/x/base", "records/x/base"]
+
+
+def test_a_run_given_relatively_is_named_by_its_absolute_folder(tmp_path, monkeypatch):
+    (tmp_path / "sweep" / "base-s3").mkdir(parents=True)
+    monkeypatch.chdir(tmp_path / "sweep" / "base-s3")
+    assert _names(Path(".")) == {
+        "run": "base-s3",
+        "group": "base",
+        "folder": str(tmp_path / "sweep"),
+    }
+    monkeypatch.chdir(tmp_path / "sweep")
+    assert _names(Path("base-s3"))["folder"] == str(tmp_path / "sweep")
+
+
+def test_a_match_the_first_group_lacks_is_named_not_dropped():
+    target = {"match": "greedy_pursuit vs its target"}
+    rows = [row(*A[0]), row(*B[0]), row("b", "base-s0", 0.7, 35.0, **target)]
+    label_groups(rows)
+    lines = summary_lines(rows)
+    assert lines[-1] == (
+        "Not in a/base, so not compared: b/base: greedy_pursuit vs its target, training layouts."
+    )

@@ -93,22 +93,36 @@ def contest_results(run: Path, episodes: int) -> list[dict[str, Any]]:
 
 
 def _names(run: Path) -> dict[str, str]:
-    """A run's name, its group over seeds (the name without ``-sSEED``) and the name of the
-    folder that holds it (as given: a linked run keeps the folder it is linked from)."""
-    folder = Path(os.path.abspath(run)).parent.name
-    return {"run": run.name, "group": re.sub(r"-s\d+$", "", run.name), "folder": folder}
+    """A run's name, its group over seeds (the name without ``-sSEED``) and the absolute
+    path of the folder that holds it, as given (a linked run: the folder the link is in)."""
+    path = Path(os.path.abspath(run))  # not resolved: a link is named as it is given
+    name = path.name
+    return {"run": name, "group": re.sub(r"-s\d+$", "", name), "folder": str(path.parent)}
 
 
 def label_groups(results: list[dict[str, Any]]) -> None:
     """Sets each row's ``label`` (its run) and ``group_label``: the name, or ``FOLDER/NAME``
-    where runs of more than one folder give the same group name (two sweeps' ``base``)."""
+    where runs of more than one folder give the same group name (two sweeps' ``base``),
+    with as many of the folder's trailing path parts as tell the folders apart."""
     folders: dict[str, set[str]] = defaultdict(set)
     for r in results:
-        folders[r["group"]].add(r.get("folder", ""))
+        folders[r["group"]].add(r["folder"])
+    short = {g: _tails(f) for g, f in folders.items() if len(f) > 1}
     for r in results:
-        shared = len(folders[r["group"]]) > 1
-        r["label"] = f"{r['folder']}/{r['run']}" if shared else r["run"]
-        r["group_label"] = f"{r['folder']}/{r['group']}" if shared else r["group"]
+        tail = short.get(r["group"], {}).get(r["folder"])
+        r["label"] = f"{tail}/{r['run']}" if tail else r["run"]
+        r["group_label"] = f"{tail}/{r['group']}" if tail else r["group"]
+
+
+def _tails(folders: set[str]) -> dict[str, str]:
+    """Each folder's shortest trailing path that no other folder of ``folders`` ends with."""
+    parts = {f: Path(f).parts for f in folders}
+    out = {}
+    for f, mine in parts.items():
+        others = [q for g, q in parts.items() if g != f]
+        k = next(k for k in range(1, len(mine) + 1) if all(q[-k:] != mine[-k:] for q in others))
+        out[f] = "/".join(mine[-k:]).lstrip("/")
+    return out
 
 
 def _row(run: Path, match: str, world: str, learned: dict, scripted: dict) -> dict[str, Any]:
@@ -174,7 +188,7 @@ def run_contest_bench(runs: list[Path], episodes: int = 100) -> str:
         cfg = load_yaml(TrainConfig, Path(run) / "config.yaml")
         names = _names(run)
         lines.append(
-            f"\n{labels.get((names['folder'], run.name), run.name)}: "
+            f"\n{labels.get((names['folder'], names['run']), names['run'])}: "
             f"{counters(run)['env_steps']:,} env-steps, scenario "
             f"{cfg.env.scenario}, seed {cfg.seed}, sparring {cfg.sparring_worlds} / target "
             f"sparring {cfg.target_sparring_worlds} of {cfg.num_envs} worlds."
@@ -214,15 +228,21 @@ def summary_lines(results: list[dict[str, Any]]) -> list[str]:
         "",
         f"Each group minus {groups[0]} (the first given): the difference of the means over "
         "seeds with Welch's 95% t interval and p value (scipy.stats.ttest_ind, equal_var="
-        "False); no interval with one seed on either side.",
+        "False); no interval with one seed on either side. Raw scores, so the groups must "
+        "share the match's world; on the target's row a lower score is a target that "
+        "evades more.",
         "",
         "| runs | match | layouts | success | p | team return | p |",
         "|---|---|---|---:|---:|---:|---:|",
     ]
+    unmatched = []
     for group in groups[1:]:
         for (g, match, world), rows in cells.items():
             first = cells.get((groups[0], match, world))
-            if g != group or not first:
+            if g != group:
+                continue
+            if not first:
+                unmatched.append(f"{group}: {match}, {world}")
                 continue
             diffs = []
             for key, bounds, digits in (("success", (-1.0, 1.0), 2), ("team_return", None, 1)):
@@ -233,6 +253,8 @@ def summary_lines(results: list[dict[str, Any]]) -> list[str]:
                     "-" if p != p else f"{p:.2f}",
                 ]
             lines.append(f"| {group} | {match} | {world} | " + " | ".join(diffs) + " |")
+    if unmatched:
+        lines += ["", f"Not in {groups[0]}, so not compared: " + "; ".join(unmatched) + "."]
     return lines
 
 

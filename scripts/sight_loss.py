@@ -1,0 +1,95 @@
+"""Why a team loses the target where obstacles block sight (issue 9): in each failed
+episode, the first step at which no team robot sees the target, told apart as beyond the
+UAV's range or within it but behind a block (``occluded``), with the UAV's horizontal
+distance to the target then and while it tracks. Each run's team (last checkpoint, mean
+actions) and the scripted ``greedy_pursuit`` team play ``evasive`` on the evaluation
+episodes of the last run's world. Usage: ``python scripts/sight_loss.py RUN [RUN ...]
+[--episodes 100]``; prints a markdown table."""
+
+from __future__ import annotations
+
+import argparse
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+
+from needsrl.agents.networks import FixedNeeds
+from needsrl.env.core import acting_robots
+from needsrl.env.vector import VectorTrackingEnv
+from needsrl.experiments.episodes import Actor, NetworkActor, ScriptedTeam, play_episodes
+from needsrl.experiments.evaluate import EVAL_SEED, evaluation_env, load_agents, load_run
+from needsrl.world.config import ROBOTS, TARGET, UAV, EnvConfig
+
+WORLDS = 25
+
+
+def sight_loss(env_cfg: EnvConfig, actor: Actor, episodes: int) -> dict:
+    """Success, team return, and the first loss of sight of each failed episode."""
+    env = VectorTrackingEnv(env_cfg, WORLDS, target_policy="evasive", autoreset=False)
+    core = env._core  # one process (workers=0): the positions and the sight test
+    ia, it = ROBOTS.index(UAV), ROBOTS.index(TARGET)
+    lost = np.zeros(WORLDS, bool)
+    causes: Counter[str] = Counter()
+    at_loss, steps_at_loss, tracking = [], [], []
+
+    def hook(_env, _rewards, infos) -> None:
+        step = infos[UAV]["step"]
+        lost[step == 1] = False  # a new episode in that world
+        tracked = infos[UAV]["tracked"]
+        d = np.hypot(*(core.pos[:, it] - core.pos[:, ia]).T)
+        tracking.extend(d[tracked].tolist())
+        blocked = core._uav_sight_blocked()[:, 0] if env_cfg.occluded else np.zeros(WORLDS, bool)
+        for b in np.flatnonzero(~tracked & ~lost):
+            lost[b] = True
+            far = d[b] > env_cfg.uav.obs_range
+            causes["beyond range" if far else "behind a block" if blocked[b] else "other"] += 1
+            at_loss.append(d[b])
+            steps_at_loss.append(step[b])
+
+    try:
+        summary = play_episodes(env, episodes, actor, EVAL_SEED, on_step=hook).summary()
+    finally:
+        env.close()
+    return {**summary, "causes": causes, "at_loss": at_loss, "steps": steps_at_loss,
+            "tracking": tracking}  # fmt: skip
+
+
+def row(name: str, s: dict) -> str:
+    failed = sum(s["causes"].values())
+    causes = " / ".join(str(s["causes"][c]) for c in ("behind a block", "beyond range", "other"))
+    loss = "-" if not failed else f"{np.median(s['steps']):.0f} / {np.median(s['at_loss']):.2f}"
+    lo, mid, hi = np.percentile(s["tracking"], [10, 50, 90])
+    return (
+        f"| {name} | {s['success_rate']:.2f} | {s['team_return']:.1f} | {failed} | {causes} | "
+        f"{loss} | {mid:.2f} [{lo:.2f}, {hi:.2f}] |"
+    )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("runs", nargs="+", type=Path)
+    parser.add_argument("--episodes", type=int, default=100)
+    args = parser.parse_args()
+    print(
+        f"Team vs `evasive`, {args.episodes} evaluation episodes (seeds from {EVAL_SEED:,}), "
+        "mean actions, last checkpoints. A failed episode's first loss of sight: behind a "
+        "block (within the UAV's range) / beyond range / other; its step and the UAV's "
+        "horizontal distance to the target then (medians); the same distance over the steps "
+        "the team tracks: median [10th, 90th percentile], m.\n"
+    )
+    print("| team | success | team return | failed | behind a block / beyond range / other "
+          "| loss: step / distance | distance while tracking |")  # fmt: skip
+    print("|---|---:|---:|---:|---:|---:|---:|")
+    env_cfg = None
+    for run in args.runs:
+        cfg, ckpt = load_run(run)
+        team = acting_robots(cfg.env, "evasive")
+        env_cfg = evaluation_env(cfg, None, team)
+        actor = NetworkActor(load_agents(cfg, ckpt, team, run, FixedNeeds(None, None)))
+        print(row(str(run), sight_loss(env_cfg, actor, args.episodes)))
+    print(row("greedy_pursuit", sight_loss(env_cfg, ScriptedTeam("greedy_pursuit"), args.episodes)))
+
+
+if __name__ == "__main__":
+    main()

@@ -59,10 +59,13 @@ def row(name: str, s: dict) -> str:
     failed = sum(s["causes"].values())
     causes = " / ".join(str(s["causes"][c]) for c in ("behind a block", "beyond range", "other"))
     loss = "-" if not failed else f"{np.median(s['steps']):.0f} / {np.median(s['at_loss']):.2f}"
-    lo, mid, hi = np.percentile(s["tracking"], [10, 50, 90])
+    spread = "-"  # a team that never tracked
+    if s["tracking"]:
+        lo, mid, hi = np.percentile(s["tracking"], [10, 50, 90])
+        spread = f"{mid:.2f} [{lo:.2f}, {hi:.2f}]"
     return (
         f"| {name} | {s['success_rate']:.2f} | {s['team_return']:.1f} | {failed} | {causes} | "
-        f"{loss} | {mid:.2f} [{lo:.2f}, {hi:.2f}] |"
+        f"{loss} | {spread} |"
     )
 
 

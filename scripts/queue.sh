@@ -78,7 +78,8 @@ lane() {
     run "$m" specs/occluded_shared_sight.yaml results/occluded_shared_sight "base-s$s"
   done
   # Its twin without the shared sighting (the faster critic with an entropy bonus: its
-  # policies' entropy falls all run long without one); seed 0 finished 2026-12-23.
+  # policies' entropy falls all run long without one); seeds 0 and 1 finished 2026-12-23,
+  # seed 2 was part-trained then (it resumes where results/occluded_critic_ent survives).
   for s in 1 2; do
     m=$(minutes_left "results/occluded_critic_ent/base-s$s" 2000000) || m=75
     run "$m" specs/occluded_critic_ent.yaml results/occluded_critic_ent "base-s$s"

@@ -14,11 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from needsrl.agents.networks import FixedNeeds
-from needsrl.env.core import acting_robots
 from needsrl.env.vector import VectorTrackingEnv
-from needsrl.experiments.episodes import Actor, NetworkActor, ScriptedTeam, play_episodes
-from needsrl.experiments.evaluate import EVAL_SEED, evaluation_env, load_agents, load_run
+from needsrl.experiments.episodes import Actor, ScriptedTeam, play_episodes
+from needsrl.experiments.evaluate import EVAL_SEED, prepare_evaluation
 from needsrl.world.config import ROBOTS, TARGET, UAV, EnvConfig
 
 WORLDS = 25
@@ -86,11 +84,9 @@ def main() -> None:
     print("|---|---:|---:|---:|---:|---:|---:|")
     env_cfg = None
     for run in args.runs:
-        cfg, ckpt = load_run(run)
-        team = acting_robots(cfg.env, "evasive")
-        env_cfg = evaluation_env(cfg, None, team)
-        actor = NetworkActor(load_agents(cfg, ckpt, team, run, FixedNeeds(None, None)))
-        print(row(str(run), sight_loss(env_cfg, actor, args.episodes)))
+        plan = prepare_evaluation(run, target="evasive")
+        env_cfg = plan.env_cfg
+        print(row(str(run), sight_loss(env_cfg, plan.actor, args.episodes)))
     print(row("greedy_pursuit", sight_loss(env_cfg, ScriptedTeam("greedy_pursuit"), args.episodes)))
 
 

@@ -94,3 +94,25 @@ def test_a_cells_interval_is_over_team_runs_not_seed_pairs():
         [{**r, "success_rate": 1.0, "tracked_fraction": 1.0} for r in rows], episodes=1
     )
     assert "| a | b | 2 |" in report  # two team runs, not six pairs
+
+
+def test_a_prepared_evaluation_plays_the_episodes_of_evaluate_run(sweep):
+    from needsrl.env.vector import VectorTrackingEnv
+    from needsrl.experiments.episodes import play_episodes
+    from needsrl.experiments.evaluate import EVAL_SEED, prepare_evaluation
+
+    run = sweep / "a-s1"
+    for kwargs in ({"target": "evasive"}, {"team": "greedy_pursuit"}, {"target_from": run}):
+        plan = prepare_evaluation(run, **kwargs)
+        env = VectorTrackingEnv(plan.env_cfg, 2, target_policy=plan.scripted, autoreset=False)
+        steps: list[int] = []
+        hook = steps.append  # a script's own hook sees every step of the same episodes
+        try:
+            log = play_episodes(env, 2, plan.actor, EVAL_SEED, on_step=lambda *a, f=hook: f(1))
+        finally:
+            env.close()
+        want = evaluate_run(run, episodes=2, **kwargs)
+        assert log.summary()["returns"] == want["returns"], kwargs
+        assert want["target"] == plan.target_label and len(steps) > 0
+    with pytest.raises(InputError, match="team: got 'nobody'"):
+        prepare_evaluation(run, team="nobody")

@@ -8,6 +8,7 @@ team is never scored on the episodes it trained on or was selected on.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -139,6 +140,67 @@ def evaluation_env(
     return env
 
 
+@dataclass(frozen=True)
+class Evaluation:
+    """What an evaluation of a run plays, before any episode: the run's config and
+    checkpoint, the world, the actors and the scripted target (``None``: the run's trained
+    one). Built by :func:`prepare_evaluation`; scripts that play the run's episodes their own
+    way (with an ``on_step`` hook, say) start from it."""
+
+    cfg: TrainConfig
+    """The run's training config."""
+    ckpt: dict
+    """The checkpoint that was loaded."""
+    env_cfg: EnvConfig
+    """The evaluation's world: the run's, with the overrides."""
+    actor: Actor
+    """Every robot that does not play a scripted policy of the env."""
+    scripted: str | None
+    """The scripted target policy, or ``None`` when a trained target plays."""
+    target_label: str
+    """The target, as the evaluation's result names it."""
+    fixed: FixedNeeds
+    """The share vectors fixed in the team's decision input."""
+
+
+def prepare_evaluation(
+    run: str | Path,
+    target: str = "self",
+    sampled: bool = False,
+    checkpoint: str = "last",
+    fix_own: str | Sequence[float] | None = None,
+    fix_others: str | Sequence[float] | None = None,
+    team: str = "self",
+    env_overrides: dict[str, Any] | None = None,
+    target_from: str | Path | None = None,
+) -> Evaluation:
+    """The world and the actors of :func:`evaluate_run` (same arguments), every input
+    checked, nothing played."""
+    allowed = ("self", *SCRIPTED_TEAMS)
+    if team not in allowed:
+        raise InputError(f"team: got {team!r}; allowed: one of {allowed}")
+    cfg, ckpt = load_run(run, checkpoint)
+    fixed = FixedNeeds(parse_shares("fix_own", fix_own), parse_shares("fix_others", fix_others))
+    if target_from is not None:
+        if team != "self" or target != "self":
+            raise InputError(
+                f"target_from: plays the run's trained team against {target_from}'s trained "
+                f"target; allowed only with team self and target self (got {team!r}, {target!r})"
+            )
+        env_cfg, actor = _crossplay_actor(
+            cfg, ckpt, run, target_from, fixed, sampled, env_overrides
+        )
+        return Evaluation(
+            cfg, ckpt, env_cfg, actor, None, f"{target_from} (trained target, last checkpoint)",
+            fixed,
+        )  # fmt: skip
+    scripted = opponent(cfg, target)
+    env_cfg, actor = _run_actor(cfg, ckpt, run, scripted, team, fixed, sampled, env_overrides)
+    return Evaluation(
+        cfg, ckpt, env_cfg, actor, scripted, scripted or "self (trained target)", fixed
+    )
+
+
 def evaluate_run(
     run: str | Path,
     episodes: int = 100,
@@ -167,44 +229,27 @@ def evaluate_run(
     observations (same shapes), so runs of another scenario may meet."""
     if not isinstance(episodes, int) or isinstance(episodes, bool) or episodes < 1:
         raise InputError(f"episodes: got {episodes!r}; allowed: an integer >= 1")
-    allowed = ("self", *SCRIPTED_TEAMS)
-    if team not in allowed:
-        raise InputError(f"team: got {team!r}; allowed: one of {allowed}")
-    cfg, ckpt = load_run(run, checkpoint)
-    fixed = FixedNeeds(parse_shares("fix_own", fix_own), parse_shares("fix_others", fix_others))
-    if target_from is not None:
-        if team != "self" or target != "self":
-            raise InputError(
-                f"target_from: plays the run's trained team against {target_from}'s trained "
-                f"target; allowed only with team self and target self (got {team!r}, {target!r})"
-            )
-        scripted = None
-        env_cfg, actor = _crossplay_actor(
-            cfg, ckpt, run, target_from, fixed, sampled, env_overrides
-        )
-        target_label = f"{target_from} (trained target, last checkpoint)"
-    else:
-        scripted = opponent(cfg, target)
-        env_cfg, actor = _run_actor(cfg, ckpt, run, scripted, team, fixed, sampled, env_overrides)
-        target_label = scripted or "self (trained target)"
+    plan = prepare_evaluation(
+        run, target, sampled, checkpoint, fix_own, fix_others, team, env_overrides, target_from
+    )
     env = VectorTrackingEnv(
-        env_cfg, min(num_envs, episodes), target_policy=scripted, autoreset=False
+        plan.env_cfg, min(num_envs, episodes), target_policy=plan.scripted, autoreset=False
     )
     try:
-        log = play_episodes(env, episodes, actor, seed)
+        log = play_episodes(env, episodes, plan.actor, seed)
     finally:
         env.close()
     return {
         "run": str(run),
         "checkpoint": checkpoint,
-        "update": ckpt["counters"]["update"],
-        "env_steps": ckpt["counters"]["env_steps"],
+        "update": plan.ckpt["counters"]["update"],
+        "env_steps": plan.ckpt["counters"]["env_steps"],
         "team": "self (trained team)" if team == "self" else team,
-        "target": target_label,
+        "target": plan.target_label,
         "target_from": None if target_from is None else str(target_from),
         "actions": "sampled" if sampled else "mean",
-        "fix_own": _shares_list(fixed.own),
-        "fix_others": _shares_list(fixed.others),
+        "fix_own": _shares_list(plan.fixed.own),
+        "fix_others": _shares_list(plan.fixed.others),
         "env_overrides": dict(env_overrides or {}),
         **log.summary(),
     }
@@ -302,4 +347,12 @@ def evaluate_scripted(
     return {"team": name, "target": target, **log.summary()}
 
 
-__all__ = ["EVAL_SEED", "SCRIPTED_TEAMS", "evaluate_run", "evaluate_scripted", "load_run"]
+__all__ = [
+    "EVAL_SEED",
+    "SCRIPTED_TEAMS",
+    "Evaluation",
+    "evaluate_run",
+    "evaluate_scripted",
+    "load_run",
+    "prepare_evaluation",
+]

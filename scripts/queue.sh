@@ -18,7 +18,7 @@ rm -f "$STOP"
 # records/NAME), as finished runs. Fig. 4, occluded_lambda and occluded_selfplay are
 # complete (their records hold every score); occluded_critic is here for its run folders
 # (the 4M runs grow from them) and the final scoring; the others are still to train.
-for name in occluded_critic occluded_critic_ent occluded_shared_sight occluded_critic_long occluded_selfplay_shared occluded_selfplay_critic occluded_long; do
+for name in occluded_critic occluded_critic_ent occluded_shared_sight occluded_critic_long occluded_selfplay_shared occluded_ent_long occluded_selfplay_critic occluded_long; do
   into=results/$name
   [ ! -e records/$name/sweep.yaml ] && [ ! -e records/$name/needsrl/sweep.yaml ] &&
     [ ! -d records/$name/benchmarl ] || $BIN/needsrl restore records/$name --into $into
@@ -88,6 +88,14 @@ lane() {
   for s in 0 1 2; do
     run 75 specs/occluded_selfplay_shared.yaml results/occluded_selfplay_shared "base-s$s"
   done
+  # The entropy-bonus config at 4M env-steps (its training return still rose at 2M on every
+  # seed): 2M more from its 2M run when that is still here, else all 4M.
+  for s in 0 1 2; do
+    grow "results/occluded_critic_ent/base-s$s" "results/occluded_ent_long/base-s$s" ||
+      echo "queue: copy failed" >&2
+    m=$(minutes_left "results/occluded_ent_long/base-s$s" 4000000) || m=140
+    run "$m" specs/occluded_ent_long.yaml results/occluded_ent_long "base-s$s"
+  done
   for s in 0 1 2; do
     run 70 specs/occluded_selfplay_critic.yaml results/occluded_selfplay_critic "base-s$s"
   done
@@ -140,7 +148,7 @@ wait $lane1
 # The lanes are done (or END is near). Each run was recorded as it finished; once more,
 # in case a step was cut short. Stopped by the stop file, the queue ends here.
 [ ! -e "$STOP" ] || exit 0
-for name in occluded_critic occluded_critic_ent occluded_shared_sight occluded_critic_long occluded_selfplay_shared occluded_selfplay_critic occluded_long; do
+for name in occluded_critic occluded_critic_ent occluded_shared_sight occluded_critic_long occluded_selfplay_shared occluded_ent_long occluded_selfplay_critic occluded_long; do
   [ -e results/$name/sweep.yaml ] || continue
   score_contest $name || echo "queue: scoring $name failed" >&2
   record results/$name records/$name

@@ -9,11 +9,13 @@ episodes of the last run's world. Usage: ``python scripts/sight_loss.py RUN [RUN
 from __future__ import annotations
 
 import argparse
+import sys
 from collections import Counter
 from pathlib import Path
 
 import numpy as np
 
+from needsrl.configs import InputError
 from needsrl.env.vector import VectorTrackingEnv
 from needsrl.experiments.episodes import Actor, ScriptedTeam, play_episodes
 from needsrl.experiments.evaluate import EVAL_SEED, prepare_evaluation
@@ -72,6 +74,10 @@ def main() -> None:
     parser.add_argument("runs", nargs="+", type=Path)
     parser.add_argument("--episodes", type=int, default=100)
     args = parser.parse_args()
+    try:  # every run's networks first: a record (no checkpoint) is refused before any episode
+        plans = {run: prepare_evaluation(run, target="evasive") for run in args.runs}
+    except InputError as err:
+        sys.exit(f"sight_loss.py: error: {err}")
     print(
         f"Team vs `evasive`, {args.episodes} evaluation episodes (seeds from {EVAL_SEED:,}), "
         "mean actions, last checkpoints. A failed episode's first loss of sight: behind a "
@@ -82,9 +88,7 @@ def main() -> None:
     print("| team | success | team return | failed | behind a block / beyond range / other "
           "| loss: step / distance | distance while tracking |")  # fmt: skip
     print("|---|---:|---:|---:|---:|---:|---:|")
-    env_cfg = None
-    for run in args.runs:
-        plan = prepare_evaluation(run, target="evasive")
+    for run, plan in plans.items():
         env_cfg = plan.env_cfg
         print(row(str(run), sight_loss(env_cfg, plan.actor, args.episodes)))
     print(row("greedy_pursuit", sight_loss(env_cfg, ScriptedTeam("greedy_pursuit"), args.episodes)))

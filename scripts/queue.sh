@@ -44,12 +44,17 @@ grow() {  # FROM TO: run folder TO starts as a copy of run folder FROM when that
   # without one the run trains from scratch. Nothing anneals with total_env_steps, a
   # resumable field, so the grown run is the run at the larger budget.
   # One lane copies at a time; a copy cut short is thrown away, never moved into place.
+  # FROM's own run lock is held while it is copied, so a FROM that the other lane still
+  # trains is never copied half-written: the step fails and the lane skips TO for now.
   local src=$1 dst=$2
   mkdir -p "$(dirname "$dst")"
-  flock "$(dirname "$dst").copy.lock" bash -c '
-    [ -e "$2" ] || [ ! -e "$1/checkpoint.pt" ] || {
-      rm -rf "$2.tmp" && cp -r "$1" "$2.tmp" && rm -f "$2.tmp/.lock" && mv "$2.tmp" "$2"; }
-  ' _ "$src" "$dst"
+  (
+    flock 8
+    { [ -e "$dst" ] || [ ! -e "$src/checkpoint.pt" ]; } && exit 0
+    exec 9>>"$src/.lock"
+    flock -n 9 || { echo "queue: $src is in use" >&2; exit 1; }
+    rm -rf "$dst.tmp" && cp -r "$src" "$dst.tmp" && rm -f "$dst.tmp/.lock" && mv "$dst.tmp" "$dst"
+  ) 8>"$(dirname "$dst").copy.lock"
 }
 minutes_left() {  # RUN TOTAL_ENV_STEPS: about how long the rest of RUN takes with its
   # scoring: 12 minutes, plus its env-steps still to train at 600 a second (one lane beside
@@ -78,8 +83,7 @@ lane() {
     run "$m" specs/occluded_shared_sight.yaml results/occluded_shared_sight "base-s$s"
   done
   # Its twin without the shared sighting (the faster critic with an entropy bonus: its
-  # policies' entropy falls all run long without one); seeds 0 and 1 finished 2026-12-23,
-  # seed 2 was part-trained then (it resumes where results/occluded_critic_ent survives).
+  # policies' entropy falls all run long without one); all three finished 2026-12-23.
   for s in 1 2; do
     m=$(minutes_left "results/occluded_critic_ent/base-s$s" 2000000) || m=75
     run "$m" specs/occluded_critic_ent.yaml results/occluded_critic_ent "base-s$s"
@@ -92,7 +96,7 @@ lane() {
   # seed): 2M more from its 2M run when that is still here, else all 4M.
   for s in 0 1 2; do
     grow "results/occluded_critic_ent/base-s$s" "results/occluded_ent_long/base-s$s" ||
-      echo "queue: copy failed" >&2
+      { echo "queue: copy failed, skipped for now" >&2; continue; }
     m=$(minutes_left "results/occluded_ent_long/base-s$s" 4000000) || m=140
     run "$m" specs/occluded_ent_long.yaml results/occluded_ent_long "base-s$s"
   done
@@ -103,7 +107,7 @@ lane() {
   # fell back): 2M more from its 2M run when that is still here, else all 4M.
   for s in 1 2; do
     grow "results/occluded_critic/base-s$s" "results/occluded_critic_long/base-s$s" ||
-      echo "queue: copy failed" >&2
+      { echo "queue: copy failed, skipped for now" >&2; continue; }
     m=$(minutes_left "results/occluded_critic_long/base-s$s" 4000000) || m=140
     run "$m" specs/occluded_critic_long.yaml results/occluded_critic_long "base-s$s"
   done

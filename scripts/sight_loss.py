@@ -74,8 +74,10 @@ def main() -> None:
     parser.add_argument("runs", nargs="+", type=Path)
     parser.add_argument("--episodes", type=int, default=100)
     args = parser.parse_args()
+    if args.episodes < 1:
+        parser.error(f"--episodes: got {args.episodes}; allowed: an integer >= 1")
     try:  # every run's networks first: a record (no checkpoint) is refused before any episode
-        plans = {run: prepare_evaluation(run, target="evasive") for run in args.runs}
+        plans = [(run, prepare_evaluation(run, target="evasive")) for run in args.runs]
     except InputError as err:
         sys.exit(f"sight_loss.py: error: {err}")
     print(
@@ -88,7 +90,7 @@ def main() -> None:
     print("| team | success | team return | failed | behind a block / beyond range / other "
           "| loss: step / distance | distance while tracking |")  # fmt: skip
     print("|---|---:|---:|---:|---:|---:|---:|")
-    for run, plan in plans.items():
+    for run, plan in plans:
         env_cfg = plan.env_cfg
         print(row(str(run), sight_loss(env_cfg, plan.actor, args.episodes)))
     print(row("greedy_pursuit", sight_loss(env_cfg, ScriptedTeam("greedy_pursuit"), args.episodes)))

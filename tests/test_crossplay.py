@@ -102,7 +102,13 @@ def test_a_prepared_evaluation_plays_the_episodes_of_evaluate_run(sweep):
     from needsrl.experiments.evaluate import EVAL_SEED, prepare_evaluation
 
     run = sweep / "a-s1"
-    for kwargs in ({"target": "evasive"}, {"team": "greedy_pursuit"}, {"target_from": run}):
+    cases = (
+        {"target": "evasive"},
+        {"team": "greedy_pursuit"},
+        {"target_from": run},
+        {"fix_own": "1,0,0", "fix_others": "0,0.5,0.5"},
+    )
+    for kwargs in cases:
         plan = prepare_evaluation(run, **kwargs)
         env = VectorTrackingEnv(plan.env_cfg, 2, target_policy=plan.scripted, autoreset=False)
         steps: list[int] = []
@@ -113,6 +119,9 @@ def test_a_prepared_evaluation_plays_the_episodes_of_evaluate_run(sweep):
             env.close()
         want = evaluate_run(run, episodes=2, **kwargs)
         assert log.summary()["returns"] == want["returns"], kwargs
-        assert want["target"] == plan.target_label and len(steps) > 0
+        assert want["target"] == plan.target_label
+        assert len(steps) == SMALL_ENV.max_steps  # 2 worlds side by side, an episode each
+    shares = prepare_evaluation(run, **cases[-1]).fixed
+    assert shares.own.tolist() == [1.0, 0.0, 0.0] and shares.others.tolist() == [0.0, 0.5, 0.5]
     with pytest.raises(InputError, match="team: got 'nobody'"):
         prepare_evaluation(run, team="nobody")

@@ -140,17 +140,17 @@ def evaluation_env(
     return env
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Evaluation:
     """What an evaluation of a run plays, before any episode: the run's config and
-    checkpoint, the world, the actors and the scripted target (``None``: the run's trained
-    one). Built by :func:`prepare_evaluation`; scripts that play the run's episodes their own
+    checkpoint, the world, the actors and the scripted target (``None``: a trained target
+    plays, the run's own or, in cross-play, ``target_from``'s). Built by :func:`prepare_evaluation`; scripts that play the run's episodes their own
     way (with an ``on_step`` hook, say) start from it."""
 
     cfg: TrainConfig
     """The run's training config."""
     ckpt: dict
-    """The checkpoint that was loaded."""
+    """The run's checkpoint (``checkpoint``: last or best), not ``target_from``'s."""
     env_cfg: EnvConfig
     """The evaluation's world: the run's, with the overrides."""
     actor: Actor
@@ -230,7 +230,15 @@ def evaluate_run(
     if not isinstance(episodes, int) or isinstance(episodes, bool) or episodes < 1:
         raise InputError(f"episodes: got {episodes!r}; allowed: an integer >= 1")
     plan = prepare_evaluation(
-        run, target, sampled, checkpoint, fix_own, fix_others, team, env_overrides, target_from
+        run,
+        target=target,
+        sampled=sampled,
+        checkpoint=checkpoint,
+        fix_own=fix_own,
+        fix_others=fix_others,
+        team=team,
+        env_overrides=env_overrides,
+        target_from=target_from,
     )
     env = VectorTrackingEnv(
         plan.env_cfg, min(num_envs, episodes), target_policy=plan.scripted, autoreset=False

@@ -1,7 +1,8 @@
 """Why a team loses the target where obstacles block sight (issue 9): in each failed
 episode, the first step at which no team robot sees the target, told apart as beyond the
 UAV's range or within it but behind a block (``occluded``), with the UAV's horizontal
-distance to the target then and while it tracks. Each run's team (last checkpoint, mean
+distance to the target then and while it tracks, how far it trails the target along the
+target's heading, and how far the target turned over the last three steps. Each run's team (last checkpoint, mean
 actions) and the scripted ``greedy_pursuit`` team play ``evasive`` on the evaluation
 episodes of the last run's world. Usage: ``python scripts/sight_loss.py RUN [RUN ...]
 [--episodes 100]``; prints a markdown table."""
@@ -10,7 +11,7 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections import Counter
+from collections import Counter, deque
 from pathlib import Path
 
 import numpy as np
@@ -22,6 +23,8 @@ from needsrl.experiments.evaluate import EVAL_SEED, prepare_evaluation
 from needsrl.world.config import ROBOTS, TARGET, UAV, EnvConfig
 
 WORLDS = 25
+TURN_STEPS = 3
+"""Steps over which the target's turn is measured."""
 
 
 def sight_loss(env_cfg: EnvConfig, actor: Actor, episodes: int) -> dict:
@@ -32,13 +35,27 @@ def sight_loss(env_cfg: EnvConfig, actor: Actor, episodes: int) -> dict:
     lost = np.zeros(WORLDS, bool)
     causes: Counter[str] = Counter()
     at_loss, steps_at_loss, tracking = [], [], []
+    trail = {"loss": [], "tracking": []}
+    turn = {"loss": [], "tracking": []}
+    headings: deque[np.ndarray] = deque(maxlen=TURN_STEPS)  # the target's, steps before
 
     def hook(_env, _rewards, infos) -> None:
         step = infos[UAV]["step"]
         lost[step == 1] = False  # a new episode in that world
         tracked = infos[UAV]["tracked"]
-        d = np.hypot(*(core.pos[:, it] - core.pos[:, ia]).T)
+        offset = core.pos[:, it] - core.pos[:, ia]
+        d = np.hypot(*offset.T)
+        h = core.heading[:, it].copy()
+        # > 0: the UAV is behind the target along the target's direction of motion
+        behind = (offset * np.stack([np.cos(h), np.sin(h)], -1)).sum(-1)
+        turned = np.full(WORLDS, np.nan)  # only where all TURN_STEPS lie in this episode
+        if len(headings) == TURN_STEPS:
+            angle = np.degrees(np.abs((h - headings[0] + np.pi) % (2 * np.pi) - np.pi))
+            turned = np.where(step > TURN_STEPS, angle, np.nan)
+        headings.append(h)
         tracking.extend(d[tracked].tolist())
+        trail["tracking"].extend(behind[tracked].tolist())
+        turn["tracking"].extend(turned[tracked].tolist())
         blocked = core._uav_sight_blocked()[:, 0] if env_cfg.occluded else np.zeros(WORLDS, bool)
         for b in np.flatnonzero(~tracked & ~lost):
             lost[b] = True
@@ -46,13 +63,15 @@ def sight_loss(env_cfg: EnvConfig, actor: Actor, episodes: int) -> dict:
             causes["beyond range" if far else "behind a block" if blocked[b] else "other"] += 1
             at_loss.append(d[b])
             steps_at_loss.append(step[b])
+            trail["loss"].append(behind[b])
+            turn["loss"].append(turned[b])
 
     try:
         summary = play_episodes(env, episodes, actor, EVAL_SEED, on_step=hook).summary()
     finally:
         env.close()
     return {**summary, "causes": causes, "at_loss": at_loss, "steps": steps_at_loss,
-            "tracking": tracking}  # fmt: skip
+            "tracking": tracking, "trail": trail, "turn": turn}  # fmt: skip
 
 
 def row(name: str, s: dict) -> str:
@@ -65,8 +84,17 @@ def row(name: str, s: dict) -> str:
         spread = f"{mid:.2f} [{lo:.2f}, {hi:.2f}]"
     return (
         f"| {name} | {s['success_rate']:.2f} | {s['team_return']:.1f} | {failed} | {causes} | "
-        f"{loss} | {spread} |"
+        f"{loss} | {spread} | {_pair(s['trail'], '.2f')} | {_pair(s['turn'], '.0f')} |"
     )
+
+
+def _pair(values: dict[str, list], fmt: str) -> str:
+    """Medians at the loss / while tracking ("-" where there is none)."""
+    out = []
+    for key in ("loss", "tracking"):
+        v = np.asarray(values[key], float)
+        out.append("-" if np.isnan(v).all() else format(np.nanmedian(v), fmt))
+    return " / ".join(out)
 
 
 def main() -> None:
@@ -85,11 +113,15 @@ def main() -> None:
         "mean actions, last checkpoints. A failed episode's first loss of sight: behind a "
         "block (within the UAV's range) / beyond range / other; its step and the UAV's "
         "horizontal distance to the target then (medians); the same distance over the steps "
-        "the team tracks: median [10th, 90th percentile], m.\n"
+        "the team tracks: median [10th, 90th percentile], m. How far the UAV trails the "
+        "target along the target's heading (m; below zero: ahead of it) and how far the "
+        f"target turned over the last {TURN_STEPS} steps (degrees): medians at the loss / "
+        "while tracking.\n"
     )
     print("| team | success | team return | failed | behind a block / beyond range / other "
-          "| loss: step / distance | distance while tracking |")  # fmt: skip
-    print("|---|---:|---:|---:|---:|---:|---:|")
+          "| loss: step / distance | distance while tracking | trail: loss / tracking "
+          "| target's turn: loss / tracking |")  # fmt: skip
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
     for run, plan in plans:
         env_cfg = plan.env_cfg
         print(row(str(run), sight_loss(env_cfg, plan.actor, args.episodes)))

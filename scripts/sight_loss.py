@@ -2,7 +2,8 @@
 episode, the first step at which no team robot sees the target, told apart as beyond the
 UAV's range or within it but behind a block (``occluded``), with the UAV's horizontal
 distance to the target then and while it tracks, how far it trails the target along the
-target's heading, and how far the target turned over the last three steps. Each run's team (last checkpoint, mean
+target's heading, how far the target turned over the last three steps, and the UAV's
+distance to its teammate (Eq. 2's relatedness grows as it shrinks). Each run's team (last checkpoint, mean
 actions) and the scripted ``greedy_pursuit`` team play ``evasive`` on the evaluation
 episodes of the last run's world. Usage: ``python scripts/sight_loss.py RUN [RUN ...]
 [--episodes 100]``; prints a markdown table."""
@@ -20,23 +21,28 @@ from needsrl.configs import InputError
 from needsrl.env.vector import VectorTrackingEnv
 from needsrl.experiments.episodes import Actor, ScriptedTeam, play_episodes
 from needsrl.experiments.evaluate import EVAL_SEED, prepare_evaluation
-from needsrl.world.config import ROBOTS, TARGET, UAV, EnvConfig
+from needsrl.world.config import ROBOTS, TARGET, UAV, UGV, EnvConfig
 
 WORLDS = 25
+"""Worlds side by side (fewer when fewer episodes are asked for)."""
 TURN_STEPS = 3
 """Steps over which the target's turn is measured."""
 
 
 def sight_loss(env_cfg: EnvConfig, actor: Actor, episodes: int) -> dict:
     """Success, team return, and the first loss of sight of each failed episode."""
-    env = VectorTrackingEnv(env_cfg, WORLDS, target_policy="evasive", autoreset=False)
+    # every world plays whole batches, all of them counted: the hook sees every world
+    worlds = min(WORLDS, episodes)
+    assert episodes % worlds == 0, "checked in main()"
+    env = VectorTrackingEnv(env_cfg, worlds, target_policy="evasive", autoreset=False)
     core = env._core  # one process (workers=0): the positions and the sight test
-    ia, it = ROBOTS.index(UAV), ROBOTS.index(TARGET)
-    lost = np.zeros(WORLDS, bool)
+    ia, ig, it = ROBOTS.index(UAV), ROBOTS.index(UGV), ROBOTS.index(TARGET)
+    lost = np.zeros(worlds, bool)
     causes: Counter[str] = Counter()
     at_loss, steps_at_loss, tracking = [], [], []
     trail = {"loss": [], "tracking": []}
     turn = {"loss": [], "tracking": []}
+    mate = {"loss": [], "tracking": []}
     headings: deque[np.ndarray] = deque(maxlen=TURN_STEPS)  # the target's, steps before
 
     def hook(_env, _rewards, infos) -> None:
@@ -48,7 +54,7 @@ def sight_loss(env_cfg: EnvConfig, actor: Actor, episodes: int) -> dict:
         h = core.heading[:, it].copy()
         # > 0: the UAV is behind the target along the target's direction of motion
         behind = (offset * np.stack([np.cos(h), np.sin(h)], -1)).sum(-1)
-        turned = np.full(WORLDS, np.nan)  # only where all TURN_STEPS lie in this episode
+        turned = np.full(worlds, np.nan)  # only where all TURN_STEPS lie in this episode
         if len(headings) == TURN_STEPS:
             angle = np.degrees(np.abs((h - headings[0] + np.pi) % (2 * np.pi) - np.pi))
             turned = np.where(step > TURN_STEPS, angle, np.nan)
@@ -56,7 +62,9 @@ def sight_loss(env_cfg: EnvConfig, actor: Actor, episodes: int) -> dict:
         tracking.extend(d[tracked].tolist())
         trail["tracking"].extend(behind[tracked].tolist())
         turn["tracking"].extend(turned[tracked].tolist())
-        blocked = core._uav_sight_blocked()[:, 0] if env_cfg.occluded else np.zeros(WORLDS, bool)
+        to_mate = np.hypot(*(core.pos[:, ig] - core.pos[:, ia]).T)
+        mate["tracking"].extend(to_mate[tracked].tolist())
+        blocked = core._uav_sight_blocked()[:, 0] if env_cfg.occluded else np.zeros(worlds, bool)
         for b in np.flatnonzero(~tracked & ~lost):
             lost[b] = True
             far = d[b] > env_cfg.uav.obs_range
@@ -65,13 +73,14 @@ def sight_loss(env_cfg: EnvConfig, actor: Actor, episodes: int) -> dict:
             steps_at_loss.append(step[b])
             trail["loss"].append(behind[b])
             turn["loss"].append(turned[b])
+            mate["loss"].append(to_mate[b])
 
     try:
         summary = play_episodes(env, episodes, actor, EVAL_SEED, on_step=hook).summary()
     finally:
         env.close()
     return {**summary, "causes": causes, "at_loss": at_loss, "steps": steps_at_loss,
-            "tracking": tracking, "trail": trail, "turn": turn}  # fmt: skip
+            "tracking": tracking, "trail": trail, "turn": turn, "mate": mate}  # fmt: skip
 
 
 def row(name: str, s: dict) -> str:
@@ -84,7 +93,8 @@ def row(name: str, s: dict) -> str:
         spread = f"{mid:.2f} [{lo:.2f}, {hi:.2f}]"
     return (
         f"| {name} | {s['success_rate']:.2f} | {s['team_return']:.1f} | {failed} | {causes} | "
-        f"{loss} | {spread} | {_pair(s['trail'], '.2f')} | {_pair(s['turn'], '.0f')} |"
+        f"{loss} | {spread} | {_pair(s['trail'], '.2f')} | {_pair(s['turn'], '.0f')} | "
+        f"{_pair(s['mate'], '.2f')} |"
     )
 
 
@@ -102,8 +112,11 @@ def main() -> None:
     parser.add_argument("runs", nargs="+", type=Path)
     parser.add_argument("--episodes", type=int, default=100)
     args = parser.parse_args()
-    if args.episodes < 1:
-        parser.error(f"--episodes: got {args.episodes}; allowed: an integer >= 1")
+    if args.episodes < 1 or (args.episodes > WORLDS and args.episodes % WORLDS):
+        parser.error(
+            f"--episodes: got {args.episodes}; allowed: 1 to {WORLDS}, or a multiple of "
+            f"{WORLDS} (each batch of {WORLDS} worlds is counted whole)"
+        )
     try:  # every run's networks first: a record (no checkpoint) is refused before any episode
         plans = [(run, prepare_evaluation(run, target="evasive")) for run in args.runs]
     except InputError as err:
@@ -116,12 +129,13 @@ def main() -> None:
         "the team tracks: median [10th, 90th percentile], m. How far the UAV trails the "
         "target along the target's heading (m; below zero: ahead of it) and how far the "
         f"target turned over the last {TURN_STEPS} steps (degrees): medians at the loss / "
+        "while tracking. The UAV's horizontal distance to the UGV (m): medians at the loss / "
         "while tracking.\n"
     )
     print("| team | success | team return | failed | behind a block / beyond range / other "
           "| loss: step / distance | distance while tracking | trail: loss / tracking "
-          "| target's turn: loss / tracking |")  # fmt: skip
-    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+          "| target's turn: loss / tracking | UAV to UGV: loss / tracking |")  # fmt: skip
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for run, plan in plans:
         env_cfg = plan.env_cfg
         print(row(str(run), sight_loss(env_cfg, plan.actor, args.episodes)))

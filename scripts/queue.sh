@@ -88,12 +88,14 @@ lane() {
     m=$(minutes_left "results/occluded_critic_ent/base-s$s" 2000000) || m=75
     run "$m" specs/occluded_critic_ent.yaml results/occluded_critic_ent "base-s$s"
   done
-  # The shared-sighting config's self-play twin (no scripted opponent in any world).
+  # The shared-sighting config's self-play twin (no scripted opponent in any world); all
+  # three finished 2026-12-23.
   for s in 0 1 2; do
     run 75 specs/occluded_selfplay_shared.yaml results/occluded_selfplay_shared "base-s$s"
   done
   # The entropy-bonus config at 4M env-steps (its training return still rose at 2M on every
-  # seed): 2M more from its 2M run when that is still here, else all 4M.
+  # seed): 2M more from its 2M run when that is still here, else all 4M (seed 0: its 2M
+  # run is a record). Seed 1 was grown and trained by hand on 2026-12-23.
   for s in 0 1 2; do
     grow "results/occluded_critic_ent/base-s$s" "results/occluded_ent_long/base-s$s" ||
       { echo "queue: copy failed, skipped for now" >&2; continue; }

@@ -1,0 +1,12 @@
+name: occluded_ent_long
+base:
+  total_env_steps: 4000000
+  env.scenario: occluded
+  gae_lambda: 0.5
+  critic_lr: 0.001
+  ent_coef: 0.01
+grid: {}
+seeds:
+- 0
+- 1
+- 2

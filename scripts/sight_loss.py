@@ -3,8 +3,8 @@ episode, the first step at which no team robot sees the target, told apart as be
 UAV's range or within it but behind a block (``occluded``), with the UAV's horizontal
 distance to the target then and while it tracks, how far it trails the target along the
 target's heading, how far the target turned over the last three steps, and the UAV's
-distance to its teammate (Eq. 2's relatedness grows as it shrinks). Each run's team (last checkpoint, mean
-actions) and the scripted ``greedy_pursuit`` team play ``evasive`` on the evaluation
+distance to its teammate (Eq. 2's relatedness grows as it shrinks). Each run's team (last
+checkpoint, mean actions) and the scripted ``greedy_pursuit`` team play ``evasive`` on the evaluation
 episodes of the last run's world. Usage: ``python scripts/sight_loss.py RUN [RUN ...]
 [--episodes 100]``; prints a markdown table."""
 
@@ -40,9 +40,8 @@ def sight_loss(env_cfg: EnvConfig, actor: Actor, episodes: int) -> dict:
     lost = np.zeros(worlds, bool)
     causes: Counter[str] = Counter()
     at_loss, steps_at_loss, tracking = [], [], []
-    trail = {"loss": [], "tracking": []}
-    turn = {"loss": [], "tracking": []}
-    mate = {"loss": [], "tracking": []}
+    # each measure at the first loss of an episode and over the steps the team tracks
+    measures = {m: {"loss": [], "tracking": []} for m in ("trail", "turn", "mate")}
     headings: deque[np.ndarray] = deque(maxlen=TURN_STEPS)  # the target's, steps before
 
     def hook(_env, _rewards, infos) -> None:
@@ -59,11 +58,11 @@ def sight_loss(env_cfg: EnvConfig, actor: Actor, episodes: int) -> dict:
             angle = np.degrees(np.abs((h - headings[0] + np.pi) % (2 * np.pi) - np.pi))
             turned = np.where(step > TURN_STEPS, angle, np.nan)
         headings.append(h)
-        tracking.extend(d[tracked].tolist())
-        trail["tracking"].extend(behind[tracked].tolist())
-        turn["tracking"].extend(turned[tracked].tolist())
         to_mate = np.hypot(*(core.pos[:, ig] - core.pos[:, ia]).T)
-        mate["tracking"].extend(to_mate[tracked].tolist())
+        now = {"trail": behind, "turn": turned, "mate": to_mate}
+        tracking.extend(d[tracked].tolist())
+        for m, values in now.items():
+            measures[m]["tracking"].extend(values[tracked].tolist())
         blocked = core._uav_sight_blocked()[:, 0] if env_cfg.occluded else np.zeros(worlds, bool)
         for b in np.flatnonzero(~tracked & ~lost):
             lost[b] = True
@@ -71,16 +70,15 @@ def sight_loss(env_cfg: EnvConfig, actor: Actor, episodes: int) -> dict:
             causes["beyond range" if far else "behind a block" if blocked[b] else "other"] += 1
             at_loss.append(d[b])
             steps_at_loss.append(step[b])
-            trail["loss"].append(behind[b])
-            turn["loss"].append(turned[b])
-            mate["loss"].append(to_mate[b])
+            for m, values in now.items():
+                measures[m]["loss"].append(values[b])
 
     try:
         summary = play_episodes(env, episodes, actor, EVAL_SEED, on_step=hook).summary()
     finally:
         env.close()
     return {**summary, "causes": causes, "at_loss": at_loss, "steps": steps_at_loss,
-            "tracking": tracking, "trail": trail, "turn": turn, "mate": mate}  # fmt: skip
+            "tracking": tracking, **measures}  # fmt: skip
 
 
 def row(name: str, s: dict) -> str:

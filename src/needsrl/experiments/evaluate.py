@@ -144,8 +144,9 @@ def evaluation_env(
 class Evaluation:
     """What an evaluation of a run plays, before any episode: the run's config and
     checkpoint, the world, the actors and the scripted target (``None``: a trained target
-    plays, the run's own or, in cross-play, ``target_from``'s). Built by :func:`prepare_evaluation`; scripts that play the run's episodes their own
-    way (with an ``on_step`` hook, say) start from it."""
+    plays, the run's own or, in cross-play, ``target_from``'s). Built by
+    :func:`prepare_evaluation`; scripts that play the run's episodes their own way (with an
+    ``on_step`` hook, say) start from it."""
 
     cfg: TrainConfig
     """The run's training config."""

@@ -18,7 +18,7 @@ rm -f "$STOP"
 # records/NAME), as finished runs. Fig. 4, occluded_lambda and occluded_selfplay are
 # complete (their records hold every score); occluded_critic is here for its run folders
 # (the 4M runs grow from them) and the final scoring; the others are still to train.
-for name in occluded_critic occluded_critic_ent occluded_shared_sight occluded_critic_long occluded_selfplay_shared occluded_ent_long occluded_selfplay_critic occluded_long; do
+for name in occluded_critic occluded_critic_ent occluded_shared_sight occluded_critic_long occluded_selfplay_shared occluded_ent_long occluded_fine_map occluded_selfplay_critic occluded_long; do
   into=results/$name
   [ ! -e records/$name/sweep.yaml ] && [ ! -e records/$name/needsrl/sweep.yaml ] &&
     [ ! -d records/$name/benchmarl ] || $BIN/needsrl restore records/$name --into $into
@@ -56,16 +56,17 @@ grow() {  # FROM TO: run folder TO starts as a copy of run folder FROM when that
     rm -rf "$dst.tmp" && cp -r "$src" "$dst.tmp" && rm -f "$dst.tmp/.lock" && mv "$dst.tmp" "$dst"
   ) 8>"$(dirname "$dst").copy.lock"
 }
-minutes_left() {  # RUN TOTAL_ENV_STEPS: about how long the rest of RUN takes with its
-  # scoring: 12 minutes, plus its env-steps still to train at 600 a second (one lane beside
-  # another, occluded: 550-760 on 2026-12-22 and 23)
-  $BIN/python - "$1" "$2" <<'PY'
+minutes_left() {  # RUN TOTAL_ENV_STEPS [RATE]: about how long the rest of RUN takes with
+  # its scoring: 12 minutes, plus its env-steps still to train at RATE a second (default
+  # 600: one lane beside another, occluded, 550-760 on 2026-12-22 and 23; the 0.5 m UAV map
+  # of occluded_fine_map ran at 320 on 2026-12-24)
+  $BIN/python - "$1" "$2" "${3:-600}" <<'PY'
 import sys
 from pathlib import Path
 from needsrl.experiments.records import counters
-run, total = Path(sys.argv[1]), int(sys.argv[2])
+run, total, rate = Path(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3])
 done = counters(run)["env_steps"] if (run / "checkpoint.pt").exists() else 0
-print(12 + -(-max(total - done, 0) // (600 * 60)))
+print(12 + -(-max(total - done, 0) // (rate * 60)))
 PY
 }
 record() {  # OUT RECORDS: `needsrl archive`, one lane at a time (both may keep one sweep)
@@ -74,34 +75,20 @@ record() {  # OUT RECORDS: `needsrl archive`, one lane at a time (both may keep 
 # The order is what a session can finish; both lanes walk this list and skip a run the
 # other lane holds. (Issue 11's comparison is complete: records/baselines.)
 lane() {
-  # Issue 9: the teammate's sighting shared (specs/occluded_shared_sight.yaml), three seeds
-  # first: its seed 0 probe at 1M env-steps (results/probe_shared_s0, the spec's config but
-  # the budget) passed greedy_pursuit's return; seed 0 grows from it when it is still here.
-  grow results/probe_shared_s0 results/occluded_shared_sight/base-s0 || echo "queue: copy failed" >&2
+  # Issue 9: the UAV's map at 0.5 m cells (specs/occluded_fine_map.yaml): with its 1 m
+  # cells no scripted stop rule passes greedy_pursuit, with 0.5 m cells one does
+  # (BENCHMARKS.md). Seeds 0 and 1 started on 2026-12-24; each resumes from its checkpoint.
   for s in 0 1 2; do
-    m=$(minutes_left "results/occluded_shared_sight/base-s$s" 2000000) || m=75
-    run "$m" specs/occluded_shared_sight.yaml results/occluded_shared_sight "base-s$s"
-  done
-  # Its twin without the shared sighting (the faster critic with an entropy bonus: its
-  # policies' entropy falls all run long without one); all three finished 2026-12-23.
-  for s in 1 2; do
-    m=$(minutes_left "results/occluded_critic_ent/base-s$s" 2000000) || m=75
-    run "$m" specs/occluded_critic_ent.yaml results/occluded_critic_ent "base-s$s"
-  done
-  # The shared-sighting config's self-play twin (no scripted opponent in any world); all
-  # three finished 2026-12-23.
-  for s in 0 1 2; do
-    run 75 specs/occluded_selfplay_shared.yaml results/occluded_selfplay_shared "base-s$s"
+    m=$(minutes_left "results/occluded_fine_map/base-s$s" 2000000 320) || m=120
+    run "$m" specs/occluded_fine_map.yaml results/occluded_fine_map "base-s$s"
   done
   # The entropy-bonus config at 4M env-steps (its training return still rose at 2M on every
-  # seed): 2M more from its 2M run when that is still here, else all 4M (seed 0: its 2M
-  # run is a record). Seed 1 was grown and trained by hand on 2026-12-23.
-  for s in 0 1 2; do
-    grow "results/occluded_critic_ent/base-s$s" "results/occluded_ent_long/base-s$s" ||
-      { echo "queue: copy failed, skipped for now" >&2; continue; }
-    m=$(minutes_left "results/occluded_ent_long/base-s$s" 4000000) || m=140
-    run "$m" specs/occluded_ent_long.yaml results/occluded_ent_long "base-s$s"
-  done
+  # seed). Seeds 1 and 2 grew from their 2M runs and finished (2026-12-23 and 24); seed 0
+  # trains all 4M (its 2M run is a record), from 297,600 env-steps when its folder is here.
+  # (The shared sighting, its self-play twin and the entropy bonus at 2M finished on
+  # 2026-12-23: their records are complete.)
+  m=$(minutes_left "results/occluded_ent_long/base-s0" 4000000) || m=140
+  run "$m" specs/occluded_ent_long.yaml results/occluded_ent_long base-s0
   for s in 0 1 2; do
     run 70 specs/occluded_selfplay_critic.yaml results/occluded_selfplay_critic "base-s$s"
   done
@@ -154,7 +141,7 @@ wait $lane1
 # The lanes are done (or END is near). Each run was recorded as it finished; once more,
 # in case a step was cut short. Stopped by the stop file, the queue ends here.
 [ ! -e "$STOP" ] || exit 0
-for name in occluded_critic occluded_critic_ent occluded_shared_sight occluded_critic_long occluded_selfplay_shared occluded_ent_long occluded_selfplay_critic occluded_long; do
+for name in occluded_critic occluded_critic_ent occluded_shared_sight occluded_critic_long occluded_selfplay_shared occluded_ent_long occluded_fine_map occluded_selfplay_critic occluded_long; do
   [ -e results/$name/sweep.yaml ] || continue
   score_contest $name || echo "queue: scoring $name failed" >&2
   record results/$name records/$name

@@ -75,20 +75,21 @@ record() {  # OUT RECORDS: `needsrl archive`, one lane at a time (both may keep 
 # The order is what a session can finish; both lanes walk this list and skip a run the
 # other lane holds. (Issue 11's comparison is complete: records/baselines.)
 lane() {
-  # Issue 9: the UAV's map at 0.5 m cells (specs/occluded_fine_map.yaml): with its 1 m
-  # cells no scripted stop rule passes greedy_pursuit, with 0.5 m cells one does
-  # (BENCHMARKS.md). Seeds 0 and 1 started on 2026-12-24; each resumes from its checkpoint.
+  # Issue 9: the entropy-bonus config at 4M env-steps (specs/occluded_ent_long.yaml): seeds
+  # 1 and 2 grew from their 2M runs and finished (2026-12-23 and 24), both above
+  # greedy_pursuit in success and return against evasive; seed 0 decides it. It trains all
+  # 4M (its 2M run is a record), from 297,600 env-steps when its folder is still here.
+  m=$(minutes_left "results/occluded_ent_long/base-s0" 4000000) || m=140
+  run "$m" specs/occluded_ent_long.yaml results/occluded_ent_long base-s0
+  # The UAV's map at 0.5 m cells (specs/occluded_fine_map.yaml): with its 1 m cells no
+  # scripted stop rule passes greedy_pursuit, with 0.5 m cells one does (BENCHMARKS.md).
+  # Seeds 0 and 1 started on 2026-12-24; each resumes from its checkpoint.
   for s in 0 1 2; do
     m=$(minutes_left "results/occluded_fine_map/base-s$s" 2000000 320) || m=120
     run "$m" specs/occluded_fine_map.yaml results/occluded_fine_map "base-s$s"
   done
-  # The entropy-bonus config at 4M env-steps (its training return still rose at 2M on every
-  # seed). Seeds 1 and 2 grew from their 2M runs and finished (2026-12-23 and 24); seed 0
-  # trains all 4M (its 2M run is a record), from 297,600 env-steps when its folder is here.
   # (The shared sighting, its self-play twin and the entropy bonus at 2M finished on
   # 2026-12-23: their records are complete.)
-  m=$(minutes_left "results/occluded_ent_long/base-s0" 4000000) || m=140
-  run "$m" specs/occluded_ent_long.yaml results/occluded_ent_long base-s0
   for s in 0 1 2; do
     run 70 specs/occluded_selfplay_critic.yaml results/occluded_selfplay_critic "base-s$s"
   done

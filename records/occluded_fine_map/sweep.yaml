@@ -1,0 +1,13 @@
+name: occluded_fine_map
+base:
+  total_env_steps: 2000000
+  env.scenario: occluded
+  env.uav.map_cell: 0.5
+  gae_lambda: 0.5
+  critic_lr: 0.001
+  ent_coef: 0.01
+grid: {}
+seeds:
+- 0
+- 1
+- 2

@@ -51,10 +51,10 @@ def main() -> None:
     print("heads for the target's cell in a map of C-metre cells (0: its exact position).\n")
     print("| C | UAV stops at | success | team return | UAV / UGV return | UAV sees the target |")
     print("|---:|---:|---:|---:|---:|---:|")
+    config = EnvConfig.preset(args.scenario)
     for cell in args.uav_cell:
         for stop in args.stops:
             team = GridGreedyPursuit(cell, stop={UAV: stop})
-            config = EnvConfig.preset(args.scenario)
             s = evaluate_scripted(team, "evasive", args.episodes, config)
             r = s["returns"]
             print(

@@ -78,7 +78,7 @@ lane() {
   # Issue 9: the entropy-bonus config at 4M env-steps (specs/occluded_ent_long.yaml): seeds
   # 1 and 2 grew from their 2M runs and finished (2026-12-23 and 24), both above
   # greedy_pursuit in success and return against evasive; seed 0 decides it. It trains all
-  # 4M (its 2M run is a record), from 297,600 env-steps when its folder is still here.
+  # 4M (its 2M run is a record), from its checkpoint when its folder is still here.
   m=$(minutes_left "results/occluded_ent_long/base-s0" 4000000) || m=140
   run "$m" specs/occluded_ent_long.yaml results/occluded_ent_long base-s0
   # The UAV's map at 0.5 m cells (specs/occluded_fine_map.yaml): with its 1 m cells no

@@ -81,17 +81,21 @@ lane() {
   # 4M (its 2M run is a record), from its checkpoint when its folder is still here.
   m=$(minutes_left "results/occluded_ent_long/base-s0" 4000000) || m=140
   run "$m" specs/occluded_ent_long.yaml results/occluded_ent_long base-s0
+  # (The shared sighting, its self-play twin and the entropy bonus at 2M finished on
+  # 2026-12-23: their records are complete.)
+  # The faster critic's self-play twin: the self-play team's third comparison with a
+  # sparring-trained twin (one tie, one loss so far), for "self-play makes both sides
+  # better".
+  for s in 0 1 2; do
+    run 70 specs/occluded_selfplay_critic.yaml results/occluded_selfplay_critic "base-s$s"
+  done
   # The UAV's map at 0.5 m cells (specs/occluded_fine_map.yaml): with its 1 m cells no
   # scripted stop rule passes greedy_pursuit, with 0.5 m cells one does (BENCHMARKS.md).
-  # Seeds 0 and 1 started on 2026-12-24; each resumes from its checkpoint.
+  # Seed 0 finished on 2026-12-24 with no gain over the 1 m map, so the self-play
+  # comparison above goes first; seeds 1 and 2 resume from their checkpoints.
   for s in 0 1 2; do
     m=$(minutes_left "results/occluded_fine_map/base-s$s" 2000000 320) || m=120
     run "$m" specs/occluded_fine_map.yaml results/occluded_fine_map "base-s$s"
-  done
-  # (The shared sighting, its self-play twin and the entropy bonus at 2M finished on
-  # 2026-12-23: their records are complete.)
-  for s in 0 1 2; do
-    run 70 specs/occluded_selfplay_critic.yaml results/occluded_selfplay_critic "base-s$s"
   done
   # The faster critic at 4M env-steps (seed 0's training return peaked at 2.4-2.8M, then
   # fell back): 2M more from its 2M run when that is still here, else all 4M.

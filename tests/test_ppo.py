@@ -182,9 +182,12 @@ def test_same_seed_gives_identical_metrics(tmp_path):
 
 def test_parallel_updates_are_deterministic_and_match_sequential_ones(tmp_path):
     # Two torch threads: the three robots' updates run in two threads, one torch thread each.
+    # The sequential twin runs on one thread: threads change only its float rounding, and two
+    # threads' barrier waits slow a sequential update many times over on busy cores.
     runs, threads = {}, torch.get_num_threads()
     for name, parallel in (("a", True), ("b", True), ("sequential", False)):
-        t = Trainer(small(torch_threads=2, parallel_updates=parallel), tmp_path / name)
+        cfg = small(torch_threads=2 if parallel else 1, parallel_updates=parallel)
+        t = Trainer(cfg, tmp_path / name)
         assert (t.pool is not None) == parallel
         t.run(progress=False)
         t.close()

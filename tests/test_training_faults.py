@@ -51,7 +51,10 @@ def test_an_exception_inside_an_update_keeps_the_last_checkpoint(tmp_path, monke
 
 
 def test_a_second_ctrl_c_stops_at_once_and_keeps_a_consistent_checkpoint(tmp_path, monkeypatch):
-    cfg = apply_overrides(small(checkpoint_every=1), {"total_env_steps": 80 * 3})
+    # One update after another (the calls are counted), on one thread: two threads' barrier
+    # waits slow a sequential update many times over when the cores are busy.
+    one_by_one = small(checkpoint_every=1, parallel_updates=False, torch_threads=1)
+    cfg = apply_overrides(one_by_one, {"total_env_steps": 80 * 3})
     real = trainer_module.ppo_update
     calls = {"n": 0}
 
@@ -64,7 +67,7 @@ def test_a_second_ctrl_c_stops_at_once_and_keeps_a_consistent_checkpoint(tmp_pat
         return real(net, optimizer, *args)
 
     monkeypatch.setattr(trainer_module, "ppo_update", interrupted)
-    t = Trainer(apply_overrides(cfg, {"parallel_updates": False}), tmp_path)
+    t = Trainer(cfg, tmp_path)
     with pytest.raises(KeyboardInterrupt):
         t.run(progress=False)
     t.close()
@@ -76,8 +79,8 @@ def test_a_second_ctrl_c_stops_at_once_and_keeps_a_consistent_checkpoint(tmp_pat
     }
     assert all(v == {cfg.epochs * cfg.minibatches} for v in steps.values()), steps
     monkeypatch.setattr(trainer_module, "ppo_update", real)
-    _run(apply_overrides(cfg, {"parallel_updates": False}), tmp_path, resume=True)
-    _run(apply_overrides(cfg, {"parallel_updates": False}), tmp_path / "clean")
+    _run(cfg, tmp_path, resume=True)
+    _run(cfg, tmp_path / "clean")
     assert _metrics(tmp_path) == _metrics(tmp_path / "clean")
 
 

@@ -35,8 +35,6 @@ def sight_loss(env_cfg: EnvConfig, actor: Actor, episodes: int) -> dict:
     worlds = min(WORLDS, episodes)
     assert episodes % worlds == 0, "checked in main()"
     env = VectorTrackingEnv(env_cfg, worlds, target_policy="evasive", autoreset=False)
-    core = env._core  # one process (workers=0): the positions and the sight test
-    ia, ig, it = ROBOTS.index(UAV), ROBOTS.index(UGV), ROBOTS.index(TARGET)
     lost = np.zeros(worlds, bool)
     causes: Counter[str] = Counter()
     at_loss, steps_at_loss, tracking = [], [], []
@@ -48,9 +46,11 @@ def sight_loss(env_cfg: EnvConfig, actor: Actor, episodes: int) -> dict:
         step = infos[UAV]["step"]
         lost[step == 1] = False  # a new episode in that world
         tracked = infos[UAV]["tracked"]
-        offset = core.pos[:, it] - core.pos[:, ia]
+        states = [env.world_state(b) for b in range(worlds)]  # in-process (workers=0)
+        pos = {r: np.array([s.positions[r] for s in states]) for r in ROBOTS}
+        offset = pos[TARGET] - pos[UAV]
         d = np.hypot(*offset.T)
-        h = core.heading[:, it].copy()
+        h = np.array([s.headings[TARGET] for s in states])
         # > 0: the UAV is behind the target along the target's direction of motion
         behind = (offset * np.stack([np.cos(h), np.sin(h)], -1)).sum(-1)
         turned = np.full(worlds, np.nan)  # only where all TURN_STEPS lie in this episode
@@ -58,16 +58,17 @@ def sight_loss(env_cfg: EnvConfig, actor: Actor, episodes: int) -> dict:
             angle = np.degrees(np.abs((h - headings[0] + np.pi) % (2 * np.pi) - np.pi))
             turned = np.where(step > TURN_STEPS, angle, np.nan)
         headings.append(h)
-        to_mate = np.hypot(*(core.pos[:, ig] - core.pos[:, ia]).T)
+        to_mate = np.hypot(*(pos[UGV] - pos[UAV]).T)
         now = {"trail": behind, "turn": turned, "mate": to_mate}
         tracking.extend(d[tracked].tolist())
         for m, values in now.items():
             measures[m]["tracking"].extend(values[tracked].tolist())
-        blocked = core._uav_sight_blocked()[:, 0] if env_cfg.occluded else np.zeros(worlds, bool)
         for b in np.flatnonzero(~tracked & ~lost):
             lost[b] = True
             far = d[b] > env_cfg.uav.obs_range
-            causes["beyond range" if far else "behind a block" if blocked[b] else "other"] += 1
+            # within range, the UAV's camera misses the target only behind a block (occluded)
+            blocked = env_cfg.occluded and not states[b].sees_target[UAV]
+            causes["beyond range" if far else "behind a block" if blocked else "other"] += 1
             at_loss.append(d[b])
             steps_at_loss.append(step[b])
             for m, values in now.items():

@@ -6,6 +6,8 @@
 # whose estimated time (each step's minutes, below) would end after it. Run folders do not
 # outlive a session on this machine, so a run that cannot finish before the session ends
 # is lost; set END to the session's end minus the time to archive, test and commit.
+# RATE (env-steps a second of one lane beside another, optional, default 600): the speed
+# behind each run's estimate; the machine's speed drifts 2x over a day.
 # Stop it: touch results/queue.stop; kill -INT -- -PGID. A lane runs in the background,
 # where SIGINT is ignored, so only its running sweep stops on the signal (saving its run,
 # exit 0); the stop file keeps the lane from starting its next run.
@@ -58,9 +60,10 @@ grow() {  # FROM TO: run folder TO starts as a copy of run folder FROM when that
 }
 minutes_left() {  # RUN TOTAL_ENV_STEPS [RATE]: about how long the rest of RUN takes with
   # its scoring: 12 minutes, plus its env-steps still to train at RATE a second (default
-  # 600: one lane beside another, occluded, 550-760 on 2026-12-22 and 23; the 0.5 m UAV map
-  # of occluded_fine_map ran at 320 on 2026-12-24)
-  $BIN/python - "$1" "$2" "${3:-600}" <<'PY'
+  # $RATE, else 600: one lane beside another, occluded, 550-760 on 2026-12-22 and 23, but
+  # 310-380 on the morning of 2026-12-24, so set RATE from a minute of the first run's
+  # charts/SPS; the 0.5 m UAV map of occluded_fine_map ran at 320 on a fast day)
+  $BIN/python - "$1" "$2" "${3:-${RATE:-600}}" <<'PY'
 import sys
 from pathlib import Path
 from needsrl.experiments.records import counters
@@ -87,14 +90,15 @@ lane() {
   # sparring-trained twin (one tie, one loss so far), for "self-play makes both sides
   # better".
   for s in 0 1 2; do
-    run 70 specs/occluded_selfplay_critic.yaml results/occluded_selfplay_critic "base-s$s"
+    m=$(minutes_left "results/occluded_selfplay_critic/base-s$s" 2000000) || m=70
+    run "$m" specs/occluded_selfplay_critic.yaml results/occluded_selfplay_critic "base-s$s"
   done
   # The UAV's map at 0.5 m cells (specs/occluded_fine_map.yaml): with its 1 m cells no
   # scripted stop rule passes greedy_pursuit, with 0.5 m cells one does (BENCHMARKS.md).
   # Seed 0 finished on 2026-12-24 with no gain over the 1 m map, so the self-play
   # comparison above goes first; seeds 1 and 2 resume from their checkpoints.
   for s in 0 1 2; do
-    m=$(minutes_left "results/occluded_fine_map/base-s$s" 2000000 320) || m=120
+    m=$(minutes_left "results/occluded_fine_map/base-s$s" 2000000 $((${RATE:-600} * 320 / 600))) || m=120
     run "$m" specs/occluded_fine_map.yaml results/occluded_fine_map "base-s$s"
   done
   # The faster critic at 4M env-steps (seed 0's training return peaked at 2.4-2.8M, then

@@ -10,6 +10,7 @@
 
 from __future__ import annotations
 
+import os
 import shutil
 import tempfile
 import time
@@ -112,18 +113,30 @@ def _timed_updates(cfg: TrainConfig, updates: int) -> list[dict[str, float]]:
     return history
 
 
-def run_train_bench(updates: int = 8) -> str:
-    """Throughput of ``updates`` default-config updates after one warm-up update, beside
-    the same with a quarter of the worlds sparring against the scripted team, in one run."""
-    cfg = TrainConfig()
+def _seconds(cfg: TrainConfig, history: list[dict[str, float]]) -> float:
+    return sum(cfg.env_steps_per_update / h["charts/SPS"] for h in history)
+
+
+def run_train_bench(updates: int = 8, scenario: str = "paper") -> str:
+    """Throughput of ``updates`` default-config updates in ``scenario`` after one warm-up
+    update, beside the same with a quarter of the worlds sparring against the scripted team,
+    and with the worlds in one subprocess per core (``env_workers``), in one run."""
+    cfg = apply_overrides(TrainConfig(), {"env.scenario": scenario})
     history = _timed_updates(cfg, updates)
     before = _timed_updates(apply_overrides(cfg, {"target_sparring_fraction": 0.25}), updates)
+    # In-process and subprocess worlds in turn, half the updates each time: a drift of the
+    # machine's speed during the bench falls on both alike.
+    cores = os.cpu_count() or 1
+    split = apply_overrides(cfg, {"env_workers": cores})
+    half = max(updates // 2, 1)
+    pairs = [(_timed_updates(cfg, half), _timed_updates(split, half)) for _ in range(2)]
+    t_in = sum(_seconds(cfg, a) for a, _ in pairs)
+    t_split = sum(_seconds(cfg, b) for _, b in pairs)
     env_s = sum(h["perf/env_seconds"] for h in history)
     inf_s = sum(h["perf/inference_seconds"] for h in history)
     spar_s = sum(h["perf/sparring_seconds"] for h in history)
     upd_s = sum(h["perf/update_seconds"] for h in history)
-    total = sum(cfg.env_steps_per_update / h["charts/SPS"] for h in history)
-    total_before = sum(cfg.env_steps_per_update / h["charts/SPS"] for h in before)
+    total, total_before = _seconds(cfg, history), _seconds(cfg, before)
     steps = cfg.env_steps_per_update * len(history)
     robots = 3
     lat = latency(cfg)
@@ -134,7 +147,7 @@ def run_train_bench(updates: int = 8) -> str:
     lines = [
         f"Machine: {machine()}; torch {torch.__version__}, {cfg.torch_threads} threads",
         "",
-        f"Default config: {cfg.num_envs} worlds x {cfg.rollout_steps} steps per update, "
+        f"Default config in `{scenario}`: {cfg.num_envs} worlds x {cfg.rollout_steps} steps per update, "
         f"{cfg.epochs} epochs x {cfg.minibatches} minibatches of {cfg.seq_len}-step sequences, "
         f"3 learning robots, {cfg.sparring_worlds} of the worlds sparring against "
         f"{cfg.sparring_policy} and {cfg.target_sparring_worlds} against the "
@@ -155,6 +168,10 @@ def run_train_bench(updates: int = 8) -> str:
         f"| agent-steps/s with target_sparring_fraction=0.25 (intercept), same run | "
         f"{robots * steps / total_before:,.0f} |",
         f"| with / without target sparring | {total / total_before:.2f} |",
+        f"| env-steps/s, worlds in this process / in {cores} subprocesses (`env_workers="
+        f"{cores}`), {2 * half} updates each, in turn | {2 * half * cfg.env_steps_per_update / t_in:,.0f}"
+        f" / {2 * half * cfg.env_steps_per_update / t_split:,.0f} |",
+        f"| **subprocess / in-process worlds (throughput)** | **{t_in / t_split:.2f}** |",
         "",
         f"Machine-speed yardstick: {yardstick}.",
         "",

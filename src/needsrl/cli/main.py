@@ -63,7 +63,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     elif args.what == "train":
         from needsrl.bench.train_bench import run_train_bench
 
-        print(run_train_bench(updates=args.updates or 8))
+        print(run_train_bench(updates=args.updates or 8, scenario=args.scenario))
     elif args.what == "contest":
         from needsrl.bench.contest_bench import run_contest_bench
 
@@ -247,7 +247,9 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument(
         "--runs", type=Path, nargs="+", help="run folders to score (contest, target-terms)"
     )
-    b.add_argument("--scenario", default="paper", help="paper or occluded (learn, evasion-bound)")
+    b.add_argument(
+        "--scenario", default="paper", help="paper or occluded (train, learn, evasion-bound)"
+    )
     b.add_argument(
         "--episodes",
         type=_positive,

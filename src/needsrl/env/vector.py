@@ -1,7 +1,9 @@
 """N tracking worlds with distinct seeds, batched per agent, for trainers.
 
 In-process by default (one :class:`TrackingCore` holding all worlds, so the geometry runs
-as one batch); ``workers=k`` spreads the worlds over ``k`` subprocesses instead.
+as one batch); ``workers=k`` spreads the worlds over ``k`` subprocesses instead, with the
+same results bit for bit. What a trainer needs (``step``, ``world_states``, the episode starts
+of its checkpoints) works both ways; the views for analysis and rendering are in-process.
 
 ``step`` resets a world as soon as its episode is truncated (same-step autoreset): the
 returned ``obs`` and ``infos`` of that world are the new episode's first, while
@@ -12,6 +14,7 @@ belong to the step that ended the old one (use them to bootstrap a truncated epi
 from __future__ import annotations
 
 import multiprocessing as mp
+import signal
 import weakref
 from dataclasses import dataclass
 from typing import Any
@@ -115,7 +118,22 @@ def _step_autoreset(core: TrackingCore, actions: np.ndarray, autoreset: bool = T
     return StepResult(obs, batch.rewards, batch.done.copy(), infos, final_obs, final_info)
 
 
+def _restart(core: TrackingCore, cmd: str, items: list[Any]) -> tuple[Nested, Nested]:
+    """Start every world of ``core`` anew: ``reset`` from seeds, ``replay`` from
+    ``episode_starts`` states; returns the first observations and infos."""
+    for b, item in enumerate(items):
+        if cmd == "reset":
+            core.reset(b, item)
+        else:
+            core.replay_episode_start(b, item)
+    batch = core.observe()
+    return batch.obs, batch.infos
+
+
 def _worker(conn: Any, config: dict, num_envs: int, target_policy: Any, autoreset: bool) -> None:
+    # The parent decides when the worlds stop: a Ctrl-C to the process group must not end
+    # them under a trainer that finishes its rollout and checkpoints them on that signal.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     core = TrackingCore(from_dict(EnvConfig, config), num_envs, target_policy)
     try:
         while True:
@@ -123,13 +141,14 @@ def _worker(conn: Any, config: dict, num_envs: int, target_policy: Any, autorese
             if cmd == "close":
                 break
             try:
-                if cmd == "reset":
-                    for b, seed in enumerate(data):
-                        core.reset(b, seed)
-                    batch = core.observe()
-                    conn.send((batch.obs, batch.infos))
+                if cmd in ("reset", "replay"):
+                    conn.send(_restart(core, cmd, data))
                 elif cmd == "step":
                     conn.send(_step_autoreset(core, data, autoreset))
+                elif cmd == "world_states":
+                    conn.send([core.world_state(b) for b in data])
+                elif cmd == "episode_starts":
+                    conn.send(list(core.episode_starts))
             except InputError as err:  # e.g. a start the config cannot meet: the parent
                 conn.send(err)  # raises it, and this worker serves the next command
     except (EOFError, KeyboardInterrupt):
@@ -213,21 +232,34 @@ class VectorTrackingEnv:
 
     def reset(self, seed: int | None = None) -> tuple[Nested, Nested]:
         """Reset every world; world ``i`` gets ``seed + i`` (fresh entropy with None)."""
-        seeds = [None if seed is None else seed + i for i in range(self.num_envs)]
+        return self._restart(
+            "reset", [None if seed is None else seed + i for i in range(self.num_envs)]
+        )
+
+    def _restart(self, cmd: str, items: list[Any]) -> tuple[Nested, Nested]:
         if self._core is not None:
-            for b, s in enumerate(seeds):
-                self._core.reset(b, s)
-            batch = self._core.observe()
-            return batch.obs, batch.infos
-        self._send("reset", self._split(seeds))
+            return _restart(self._core, cmd, items)
+        self._send(cmd, self._split(items))
         parts = self._gather()
         return _concat([p[0] for p in parts]), _concat([p[1] for p in parts])
 
     def world_state(self, index: int) -> WorldState:
-        """The privileged state of world ``index`` (in-process only), for scripted policies."""
-        if self._core is None:
-            raise NotImplementedError("world_state needs the in-process vector env (workers=0)")
-        return self._core.world_state(index)
+        """The privileged state of world ``index``, for scripted policies."""
+        return self.world_states([index])[0]
+
+    def world_states(self, indices: list[int]) -> list[WorldState]:
+        """The privileged states of the worlds ``indices``: one round trip per worker."""
+        indices = [self._index(b) for b in indices]
+        if self._core is not None:
+            return [self._core.world_state(b) for b in indices]
+        bounds = np.cumsum([0, *self._sizes])
+        owner = np.searchsorted(bounds, indices, side="right") - 1  # [len(indices)]
+        local = np.asarray(indices) - bounds[owner]  # each world's index in its worker
+        asked = [local[owner == w].tolist() for w in range(self.workers)]
+        self._send("world_states", asked)
+        replies = self._gather()
+        pending = [iter(r) for r in replies]
+        return [next(pending[o]) for o in owner]  # back in the order asked
 
     def state(self) -> np.ndarray:
         """Every world's global state ``[num_envs, state_size]`` (privileged; see
@@ -280,21 +312,22 @@ class VectorTrackingEnv:
         }
 
     def episode_starts(self) -> list[dict]:
-        """Per world, the random state its current episode started from (in-process only)."""
-        if self._core is None:
-            raise NotImplementedError("episode_starts needs the in-process vector env (workers=0)")
-        return list(self._core.episode_starts)
+        """Per world, the random state its current episode started from."""
+        if self._core is not None:
+            return list(self._core.episode_starts)
+        self._send("episode_starts", [None] * self.workers)
+        return [start for part in self._gather() for start in part]
 
     def replay_episode_starts(self, states: list[dict]) -> tuple[Nested, Nested]:
         """Restart every world's current episode from ``episode_starts()``: identical obs."""
-        if self._core is None:
-            raise NotImplementedError("replay needs the in-process vector env (workers=0)")
         if len(states) != self.num_envs:
             raise InputError(f"states: got {len(states)} worlds; this env has {self.num_envs}")
-        for b, state in enumerate(states):
-            self._core.replay_episode_start(b, state)
-        batch = self._core.observe()
-        return batch.obs, batch.infos
+        return self._restart("replay", states)
+
+    def _index(self, index: int) -> int:
+        if not isinstance(index, int | np.integer) or not 0 <= index < self.num_envs:
+            raise InputError(f"index: got {index!r}; allowed: a world, 0 to {self.num_envs - 1}")
+        return int(index)
 
     def step(self, actions: dict[str, Any]) -> tuple[Nested, dict, dict, dict, dict]:
         """``actions[agent]`` of shape ``[num_envs, 2]``; returns the 5-tuple, batched."""

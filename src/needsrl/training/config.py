@@ -16,8 +16,9 @@ MAX_TRAIN_WORLDS = MAX_WORLDS_PER_PROCESS - 10
 worlds that pick best.pt."""
 MAX_TORCH_THREADS = 64
 """Upper bound of torch_threads (the trainer uses at most the machine's cores)."""
-RESUMABLE = ("total_env_steps", "max_minutes", "checkpoint_every")
-"""Fields a resumed run may change; any other difference from the saved config is refused."""
+RESUMABLE = ("total_env_steps", "max_minutes", "checkpoint_every", "env_workers")
+"""Fields a resumed run may change (its budget, and where its worlds run, which changes no
+result); any other difference from the saved config is refused."""
 
 
 @dataclass(frozen=True)
@@ -91,6 +92,8 @@ class TrainConfig:
     parallel_updates: bool = True
     """Run the robots' PPO updates side by side, ``torch_threads`` at a time with one torch
     thread each (the small networks use one thread each better than two threads together)."""
+    env_workers: int = 0
+    """Subprocesses holding the training worlds (0: this process). Results are the same bit for bit; the worlds step side by side on spare cores (BENCHMARKS.md, "Training worlds in subprocesses")."""
     checkpoint_every: int = 10
     """Write a checkpoint every this many updates (and at the end)."""
     select_every: int = 10
@@ -140,6 +143,12 @@ class TrainConfig:
             "num_envs",
             f"an integer from 1 to {MAX_TRAIN_WORLDS} (each world holds its own Bullet client)",
             self.num_envs,
+        )
+        check(
+            isinstance(self.env_workers, int) and 0 <= self.env_workers <= self.num_envs,
+            "env_workers",
+            f"an integer from 0 (in-process) to num_envs ({self.num_envs})",
+            self.env_workers,
         )
         check(
             isinstance(self.torch_threads, int) and 1 <= self.torch_threads <= MAX_TORCH_THREADS,

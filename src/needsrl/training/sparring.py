@@ -78,19 +78,20 @@ class SparringWorlds:
     def override(
         self,
         actions: dict[str, np.ndarray],
-        world_state: Callable[[int], WorldState],
+        world_states: Callable[[list[int]], list[WorldState]],
         starts: np.ndarray,
         step: int,
     ) -> dict[str, np.ndarray]:
         """``actions`` (per agent ``[N, 2]``) with the scripted sides' rows replaced.
 
-        ``world_state(b)`` gives world ``b``'s :class:`WorldState`; ``starts [N]`` marks
+        ``world_states(worlds)`` gives those worlds' :class:`WorldState` (one call a step:
+        one round trip to an env whose worlds live in subprocesses); ``starts [N]`` marks
         the worlds whose episode starts now (their policies are reset); ``step`` is the
         run's env-step count, part of the reset seed.
         """
         actions = {a: v.copy() for a, v in actions.items()}
-        for b, policies in self.scripted:
-            state = world_state(b)
+        states = world_states([b for b, _ in self.scripted])
+        for (b, policies), state in zip(self.scripted, states, strict=True):
             for k, (a, policy) in enumerate(policies.items()):
                 if starts[b]:
                     seed = [self.seed, b, step]

@@ -74,7 +74,9 @@ class Trainer:
             undo.callback(torch.set_num_threads, self._caller_threads)
             torch.manual_seed(cfg.seed)
             scripted = cfg.target if cfg.target not in ("learn", "frozen") else None
-            self.env = env or VectorTrackingEnv(cfg.env, cfg.num_envs, target_policy=scripted)
+            self.env = env or VectorTrackingEnv(
+                cfg.env, cfg.num_envs, target_policy=scripted, workers=cfg.env_workers
+            )
             undo.callback(self.env.close)
             self._build(saved, frozen)
             undo.pop_all()
@@ -103,7 +105,7 @@ class Trainer:
             )
             for a in self.trained
         }
-        self.worlds = SparringWorlds(cfg, hasattr(self.env, "world_state"))
+        self.worlds = SparringWorlds(cfg, hasattr(self.env, "world_states"))
         self.opponents: OpponentPool | None = None  # fictitious self-play (pool_fraction)
         if cfg.pool_worlds:
             w = self.worlds
@@ -198,9 +200,9 @@ class Trainer:
         rows replaced by their policies (``SparringWorlds.override``) and the pool worlds'
         frozen sides' rows by theirs (``OpponentPool.act``)."""
         actions = {a: d.action.numpy().copy() for a, d in dec.items()}
-        if self.worlds.scripted:  # (an env without world_state has none: the test tasks)
+        if self.worlds.scripted:  # (an env without world_states has none: the test tasks)
             actions = self.worlds.override(
-                actions, self.env.world_state, self.starts.numpy(), self.env_steps + t
+                actions, self.env.world_states, self.starts.numpy(), self.env_steps + t
             )
         if self.opponents is not None:
             for a, (worlds, frozen) in self.opponents.act(obs, self.starts).items():

@@ -8,6 +8,8 @@
 # is lost; set END to the session's end minus the time to archive, test and commit.
 # RATE (env-steps a second of one lane beside another, optional, default 600): the speed
 # behind each run's estimate; the machine's speed drifts 2x over a day.
+# LANES (1 or 2, default 2): runs side by side. Two give more env-steps in all, one a run
+# that ends sooner (the 4M run below needs it on most days).
 # Stop it: touch results/queue.stop; kill -INT -- -PGID. A lane runs in the background,
 # where SIGINT is ignored, so only its running sweep stops on the signal (saving its run,
 # exit 0); the stop file keeps the lane from starting its next run.
@@ -81,18 +83,15 @@ lane() {
   # Issue 9: the entropy-bonus config at 4M env-steps (specs/occluded_ent_long.yaml): seeds
   # 1 and 2 grew from their 2M runs and finished (2026-12-23 and 24), both above
   # greedy_pursuit in success and return against evasive; seed 0 decides it. It trains all
-  # 4M (its 2M run is a record), from its checkpoint when its folder is still here.
+  # 4M (its 2M run is a record), from its checkpoint when its folder is still here. A lane
+  # beside another went 300-600 env-steps/s, one run alone about 1,000 (2026-12-24): with
+  # LANES=1 it ends in 70-150 minutes, as the day goes.
   m=$(minutes_left "results/occluded_ent_long/base-s0" 4000000) || m=140
   run "$m" specs/occluded_ent_long.yaml results/occluded_ent_long base-s0
   # (The shared sighting, its self-play twin and the entropy bonus at 2M finished on
   # 2026-12-23: their records are complete.)
-  # The faster critic's self-play twin: the self-play team's third comparison with a
-  # sparring-trained twin (one tie, one loss so far), for "self-play makes both sides
-  # better".
-  for s in 0 1 2; do
-    m=$(minutes_left "results/occluded_selfplay_critic/base-s$s" 2000000) || m=70
-    run "$m" specs/occluded_selfplay_critic.yaml results/occluded_selfplay_critic "base-s$s"
-  done
+  # (The faster critic's self-play twin finished on 2026-12-24: its record is complete, the
+  # self-play team's third comparison with a sparring twin, one tie and two losses.)
   # The UAV's map at 0.5 m cells (specs/occluded_fine_map.yaml): with its 1 m cells no
   # scripted stop rule passes greedy_pursuit, with 0.5 m cells one does (BENCHMARKS.md).
   # Seed 0 finished on 2026-12-24 with no gain over the 1 m map, so the self-play
@@ -142,11 +141,15 @@ keep() {  # FILE COMMAND...: COMMAND's output in FILE, unless FILE is there alre
   local tmp="$f.tmp.$BASHPID"  # one per lane: both may score the same run
   if "$@" > "$tmp"; then mv "$tmp" "$f"; else echo "queue: $* failed" >&2; rm -f "$tmp"; fi
 }
-lane &
-lane1=$!
-sleep 120  # by then lane 1 holds its run: this lane takes the next one
-lane
-wait $lane1
+if [ "${LANES:-2}" = 1 ]; then
+  lane
+else
+  lane &
+  lane1=$!
+  sleep 120  # by then lane 1 holds its run: this lane takes the next one
+  lane
+  wait $lane1
+fi
 # The lanes are done (or END is near). Each run was recorded as it finished; once more,
 # in case a step was cut short. Stopped by the stop file, the queue ends here.
 [ ! -e "$STOP" ] || exit 0

@@ -54,6 +54,12 @@ def test_world_states_episode_starts_and_replay_match_in_process():
             for robot in sa.positions:
                 assert np.array_equal(sb.positions[robot], sa.positions[robot])
             assert np.array_equal(sb.layout.obstacles, sa.layout.obstacles)
+        # One layout object a world's episode long, as in-process: a scripted policy keeps
+        # its cost fields while ``state.layout`` is the layout it planned on.
+        first = b.world_state(1).layout
+        for env in (a, b):
+            env.step({ag: np.zeros((5, 2)) for ag in env.possible_agents})
+        assert b.world_state(1).layout is first and b.world_state(1).config is b.config
         starts = a.episode_starts()
         assert b.episode_starts() == starts
         oa, _ = a.replay_episode_starts(starts)

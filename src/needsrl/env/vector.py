@@ -13,6 +13,7 @@ belong to the step that ended the old one (use them to bootstrap a truncated epi
 
 from __future__ import annotations
 
+import dataclasses
 import multiprocessing as mp
 import signal
 import weakref
@@ -28,6 +29,7 @@ from needsrl.env.core import TrackingCore, acting_robots, check_actions, make_se
 from needsrl.env.global_state import global_states, state_space
 from needsrl.policies import Policy
 from needsrl.world.config import ROBOTS, TARGET, UAV, UGV, EnvConfig
+from needsrl.world.layout import Layout
 from needsrl.world.state import WorldState
 
 Nested = dict[str, dict[str, np.ndarray]]
@@ -130,11 +132,25 @@ def _restart(core: TrackingCore, cmd: str, items: list[Any]) -> tuple[Nested, Ne
     return batch.obs, batch.infos
 
 
+def _lean_state(core: TrackingCore, b: int, sent: list[Layout | None]) -> WorldState:
+    """World ``b``'s state without the config, and without the layout once the parent has
+    it: the parent puts its own objects back (:meth:`VectorTrackingEnv.world_states`).
+
+    Besides the pickling, the identity matters: a scripted policy keeps its cost fields
+    while ``state.layout`` *is* the layout it planned on, so a fresh copy every step
+    rebuilt them every step (the sparring worlds ran 12x slower)."""
+    state = core.world_state(b)
+    layout = None if sent[b] is state.layout else state.layout
+    sent[b] = state.layout
+    return dataclasses.replace(state, config=None, layout=layout)
+
+
 def _worker(conn: Any, config: dict, num_envs: int, target_policy: Any, autoreset: bool) -> None:
     # The parent decides when the worlds stop: a Ctrl-C to the process group must not end
     # them under a trainer that finishes its rollout and checkpoints them on that signal.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     core = TrackingCore(from_dict(EnvConfig, config), num_envs, target_policy)
+    sent: list[Layout | None] = [None] * num_envs  # each world's layout the parent holds
     try:
         while True:
             cmd, data = conn.recv()
@@ -146,7 +162,7 @@ def _worker(conn: Any, config: dict, num_envs: int, target_policy: Any, autorese
                 elif cmd == "step":
                     conn.send(_step_autoreset(core, data, autoreset))
                 elif cmd == "world_states":
-                    conn.send([core.world_state(b) for b in data])
+                    conn.send([_lean_state(core, b, sent) for b in data])
                 elif cmd == "episode_starts":
                     conn.send(list(core.episode_starts))
             except InputError as err:  # e.g. a start the config cannot meet: the parent
@@ -195,6 +211,7 @@ class VectorTrackingEnv:
         else:
             sizes = [num_envs // workers + (i < num_envs % workers) for i in range(workers)]
             self._sizes = sizes
+            self._layouts: list[Layout | None] = [None] * num_envs  # from _lean_state
             ctx = mp.get_context(context)
             for n in sizes:
                 parent, child = ctx.Pipe()
@@ -257,9 +274,14 @@ class VectorTrackingEnv:
         local = np.asarray(indices) - bounds[owner]  # each world's index in its worker
         asked = [local[owner == w].tolist() for w in range(self.workers)]
         self._send("world_states", asked)
-        replies = self._gather()
-        pending = [iter(r) for r in replies]
-        return [next(pending[o]) for o in owner]  # back in the order asked
+        pending = [iter(r) for r in self._gather()]
+        states = []
+        for b, o in zip(indices, owner, strict=True):  # back in the order asked
+            lean = next(pending[o])
+            if lean.layout is not None:  # the world's first state of this episode
+                self._layouts[b] = lean.layout
+            states.append(dataclasses.replace(lean, config=self.config, layout=self._layouts[b]))
+        return states
 
     def state(self) -> np.ndarray:
         """Every world's global state ``[num_envs, state_size]`` (privileged; see

@@ -93,7 +93,7 @@ class TrainConfig:
     """Run the robots' PPO updates side by side, ``torch_threads`` at a time with one torch
     thread each (the small networks use one thread each better than two threads together)."""
     env_workers: int = 0
-    """Subprocesses holding the training worlds (0: this process). Results are the same bit for bit; the worlds step side by side on spare cores (BENCHMARKS.md, "Training worlds in subprocesses")."""
+    """Subprocesses holding the training worlds (0: this process). Results are the same bit for bit; on 2 cores the pipes cost more than the split gains (0.84x: BENCHMARKS.md, "Training worlds in subprocesses")."""
     checkpoint_every: int = 10
     """Write a checkpoint every this many updates (and at the end)."""
     select_every: int = 10

@@ -1,0 +1,12 @@
+name: occluded_selfplay_critic
+base:
+  total_env_steps: 2000000
+  env.scenario: occluded
+  gae_lambda: 0.5
+  critic_lr: 0.001
+  sparring_fraction: 0.0
+grid: {}
+seeds:
+- 0
+- 1
+- 2

@@ -126,7 +126,7 @@ def run_train_bench(updates: int = 8, scenario: str = "paper") -> str:
     before = _timed_updates(apply_overrides(cfg, {"target_sparring_fraction": 0.25}), updates)
     # In-process and subprocess worlds in turn, half the updates each time: a drift of the
     # machine's speed during the bench falls on both alike.
-    cores = os.cpu_count() or 1
+    cores = min(os.cpu_count() or 1, cfg.num_envs)
     split = apply_overrides(cfg, {"env_workers": cores})
     half = max(updates // 2, 1)
     pairs = [(_timed_updates(cfg, half), _timed_updates(split, half)) for _ in range(2)]

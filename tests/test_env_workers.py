@@ -9,20 +9,14 @@ import signal
 import numpy as np
 import pytest
 from test_ppo import _metrics, small
+from test_training_faults import _run
 
 from needsrl.configs import InputError, apply_overrides
 from needsrl.env.vector import VectorTrackingEnv
-from needsrl.training.trainer import Trainer
 from needsrl.world.config import EnvConfig
 
 BOTH_SPARRING = {"num_envs": 4, "sparring_fraction": 0.25, "target_sparring_fraction": 0.25}
 """World 3 has a scripted target and world 2 a scripted team: their states cross the pipes."""
-
-
-def _run(cfg, path, resume=False) -> None:
-    t = Trainer(cfg, path, resume=resume)
-    t.run(progress=False)
-    t.close()
 
 
 def test_a_run_on_subprocess_worlds_is_the_in_process_run(tmp_path):

@@ -120,7 +120,7 @@ def _step_autoreset(core: TrackingCore, actions: np.ndarray, autoreset: bool = T
     return StepResult(obs, batch.rewards, batch.done.copy(), infos, final_obs, final_info)
 
 
-def _restart(core: TrackingCore, cmd: str, items: list[Any]) -> tuple[Nested, Nested]:
+def _restart_worlds(core: TrackingCore, cmd: str, items: list[Any]) -> tuple[Nested, Nested]:
     """Start every world of ``core`` anew: ``reset`` from seeds, ``replay`` from
     ``episode_starts`` states; returns the first observations and infos."""
     for b, item in enumerate(items):
@@ -158,7 +158,7 @@ def _worker(conn: Any, config: dict, num_envs: int, target_policy: Any, autorese
                 break
             try:
                 if cmd in ("reset", "replay"):
-                    conn.send(_restart(core, cmd, data))
+                    conn.send(_restart_worlds(core, cmd, data))
                 elif cmd == "step":
                     conn.send(_step_autoreset(core, data, autoreset))
                 elif cmd == "world_states":
@@ -167,7 +167,7 @@ def _worker(conn: Any, config: dict, num_envs: int, target_policy: Any, autorese
                     conn.send(list(core.episode_starts))
             except InputError as err:  # e.g. a start the config cannot meet: the parent
                 conn.send(err)  # raises it, and this worker serves the next command
-    except (EOFError, KeyboardInterrupt):
+    except EOFError:  # the parent is gone
         pass
     finally:
         core.close()
@@ -255,7 +255,7 @@ class VectorTrackingEnv:
 
     def _restart(self, cmd: str, items: list[Any]) -> tuple[Nested, Nested]:
         if self._core is not None:
-            return _restart(self._core, cmd, items)
+            return _restart_worlds(self._core, cmd, items)
         self._send(cmd, self._split(items))
         parts = self._gather()
         return _concat([p[0] for p in parts]), _concat([p[1] for p in parts])

@@ -7,7 +7,7 @@ against ``evasive`` on the training layouts, and ``greedy_pursuit`` against the 
 target), because one folder of the record (``occluded_selfplay``) lost its run folders and
 has only those reports. A seed scored in more than one report must agree in all of them.
 
-Per pair: each side's mean over seeds with its 95% t interval, Welch's interval of the
+Against `evasive` and the held-out `hide` (:data:`OPPONENTS`), per pair: each side's mean over seeds with its 95% t interval, Welch's interval of the
 difference and its p value. Over pairs: the mean of the pairs' differences with a t
 interval over pairs (each config one sample: seeds of one config share its effect, so they
 are not independent samples of "self-play minus sparring"). Usage: ``python
@@ -25,6 +25,9 @@ import numpy as np
 
 from needsrl.experiments.stats import RATE, format_interval, mean_interval, t_interval, welch_p
 
+OPPONENTS = ("evasive", "hide")
+"""The scripted targets the teams are compared against: ``evasive``, the bar's (and the
+sparring worlds' opponent, so the sparring team's own), and ``hide``, held out from both."""
 TEAM_ROW = ("team vs evasive", "training layouts")
 TARGET_ROW = ("greedy_pursuit vs its target", "training layouts")
 ROW = re.compile(
@@ -53,9 +56,11 @@ def seed_scores(folder: Path, row: tuple[str, str]) -> dict[int, tuple[float, fl
     return scores
 
 
-def pair_rows(selfplay: Path, sparring: Path) -> tuple[list[str], float]:
-    """The pair's table rows and its difference of mean team returns (self-play minus sparring)."""
-    a, b = seed_scores(selfplay, TEAM_ROW), seed_scores(sparring, TEAM_ROW)
+def pair_row(selfplay: Path, sparring: Path, opponent: str) -> tuple[str, float]:
+    """The pair's table row against ``opponent`` and its difference of mean team returns
+    (self-play minus sparring)."""
+    row = (f"team vs {opponent}", TEAM_ROW[1])
+    a, b = seed_scores(selfplay, row), seed_scores(sparring, row)
     seeds = sorted(set(a) & set(b))
     if not seeds:
         raise SystemExit(f"{selfplay} and {sparring}: no seed scored in both")
@@ -66,39 +71,46 @@ def pair_rows(selfplay: Path, sparring: Path) -> tuple[list[str], float]:
     per_seed = (
         " / ".join(f"{x:.1f}" for x in ret_a) + " vs " + " / ".join(f"{x:.1f}" for x in ret_b)
     )
-    rows = [
+    line = (
         f"| {selfplay.name} vs {sparring.name} | {', '.join(map(str, seeds))} | {per_seed} "
         f"| {mean_interval(ret_a, 1)} | {mean_interval(ret_b, 1)} "
         f"| {format_interval(diff, 1)}, p {welch_p(ret_a, ret_b):.2f} "
         f"| {mean_interval(suc_a, 2, RATE)} vs {mean_interval(suc_b, 2, RATE)} "
         f"| {mean_interval([target[s][0] for s in sorted(target)], 2, RATE)} |"
-    ]
-    return rows, diff[0]
+    )
+    return line, diff[0]
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("pairs", nargs="+", help="SELFPLAY_RECORD=SPARRING_RECORD")
     args = parser.parse_args(argv)
-    lines = [
-        "| self-play vs sparring | seeds | team return vs `evasive`, per seed | self-play [t] "
-        "| sparring [t] | difference [Welch] | success, self-play vs sparring "
-        "| its target: `greedy_pursuit`'s success (100 episodes) |",
-        "|---|---|---|---:|---:|---:|---:|---:|",
-    ]
-    diffs = []
     for pair in args.pairs:
         if pair.count("=") != 1:
             raise SystemExit(f"pair {pair!r}: expected SELFPLAY_RECORD=SPARRING_RECORD")
-        rows, diff = pair_rows(*(Path(p) for p in pair.split("=")))
-        lines += rows
-        diffs.append(diff)
-    lines += [
-        "",
-        f"Over {len(diffs)} pairs, self-play minus sparring (mean of the pairs' differences, "
-        f"t interval over pairs): {mean_interval(diffs, 1)}; "
-        f"self-play ahead in {int(np.sum(np.asarray(diffs) > 0))} of {len(diffs)}.",
-    ]
+    folders = [tuple(Path(p) for p in pair.split("=")) for pair in args.pairs]
+    lines = []
+    for opponent in OPPONENTS:
+        lines += [
+            f"Against `{opponent}`, training layouts:",
+            "",
+            "| self-play vs sparring | seeds | team return, per seed | self-play [t] "
+            "| sparring [t] | difference [Welch] | success, self-play vs sparring "
+            "| its target: `greedy_pursuit`'s success (100 episodes) |",
+            "|---|---|---|---:|---:|---:|---:|---:|",
+        ]
+        diffs = []
+        for selfplay, sparring in folders:
+            line, diff = pair_row(selfplay, sparring, opponent)
+            lines.append(line)
+            diffs.append(diff)
+        lines += [
+            "",
+            f"Over {len(diffs)} pairs, self-play minus sparring (mean of the pairs' differences, "
+            f"t interval over pairs): {mean_interval(diffs, 1)}; "
+            f"self-play ahead in {int(np.sum(np.asarray(diffs) > 0))} of {len(diffs)}.",
+            "",
+        ]
     print("\n".join(lines))
     return 0
 

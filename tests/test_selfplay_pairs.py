@@ -1,4 +1,4 @@
-"""scripts/selfplay_pairs.py: scores read from contest reports, pairs compared by Welch."""
+"""scripts/selfplay_pairs.py: scores read from contest reports, pairs compared by Welch's test."""
 
 from __future__ import annotations
 
@@ -25,6 +25,7 @@ def _report(
         lines += [
             f"| base-s{seed} | team vs evasive | training layouts | {success} | {ret} | 0.9 / 0.1 |",
             f"| base-s{seed} | team vs evasive | dense | 0.1 | -99.0 | 0.9 / 0.1 |",
+            f"| base-s{seed} | team vs hide | training layouts | 0.5 | {ret - 50} | 0.9 / 0.1 |",
             f"| base-s{seed} | greedy_pursuit vs its target | training layouts | {target} | 40.0 | 0.9 |",
         ]
     (folder / f"contest-{name}.md").write_text("\n".join(lines) + "\n")
@@ -42,6 +43,8 @@ def test_pairs_read_the_training_layout_rows_and_take_welch(tmp_path, capsys):
     assert "-20.0 [-42.7, 2.7], p 0.07" in out and "20.0 [-2.7, 42.7], p 0.07" in out  # Welch, df 4
     assert "0.80 [0.55, 1.00] vs 0.90 [0.90, 0.90]" in out  # success, cut to [0, 1]
     assert "Over 2 pairs" in out and "0.0 [-254.1, 254.1]; self-play ahead in 1 of 2" in out
+    hide = out.split("Against `hide`")[1]  # the held-out target's table: returns 50 lower
+    assert "-30.0 [-54.8, -5.2]" in hide and "-20.0 [-42.7, 2.7]" in hide
 
 
 def test_reports_that_disagree_or_lack_the_row_are_refused(tmp_path):

@@ -22,7 +22,7 @@ rm -f "$STOP"
 # records/NAME), as finished runs. Fig. 4, occluded_lambda and occluded_selfplay are
 # complete (their records hold every score); occluded_critic is here for its run folders
 # (the 4M runs grow from them) and the final scoring; the others are still to train.
-for name in occluded_critic occluded_critic_ent occluded_shared_sight occluded_critic_long occluded_selfplay_shared occluded_ent_long occluded_fine_map occluded_selfplay_critic occluded_long; do
+for name in occluded_critic occluded_critic_ent occluded_shared_sight occluded_critic_long occluded_selfplay_shared occluded_ent_long occluded_fine_map occluded_selfplay_critic occluded_selfplay_ent occluded_long; do
   into=results/$name
   [ ! -e records/$name/sweep.yaml ] && [ ! -e records/$name/needsrl/sweep.yaml ] &&
     [ ! -d records/$name/benchmarl ] || $BIN/needsrl restore records/$name --into $into
@@ -80,14 +80,18 @@ record() {  # OUT RECORDS: `needsrl archive`, one lane at a time (both may keep 
 # The order is what a session can finish; both lanes walk this list and skip a run the
 # other lane holds. (Issue 11's comparison is complete: records/baselines.)
 lane() {
-  # Issue 9: the entropy-bonus config at 4M env-steps (specs/occluded_ent_long.yaml): seeds
-  # 1 and 2 grew from their 2M runs and finished (2026-12-23 and 24), both above
-  # greedy_pursuit in success and return against evasive; seed 0 decides it. It trains all
-  # 4M (its 2M run is a record), from its checkpoint when its folder is still here. A lane
-  # beside another went 300-600 env-steps/s, one run alone about 1,000 (2026-12-24): with
-  # LANES=1 it ends in 70-150 minutes, as the day goes.
+  # Issue 9: the entropy-bonus config at 4M env-steps (specs/occluded_ent_long.yaml):
+  # seeds 1 and 2 finished on 2026-12-23 and 24, seed 0 on 2026-12-25 (its record is
+  # complete; above greedy_pursuit on the mean over the three, BENCHMARKS.md). A restored
+  # record is a finished run, so this step returns at once.
   m=$(minutes_left "results/occluded_ent_long/base-s0" 4000000) || m=140
   run "$m" specs/occluded_ent_long.yaml results/occluded_ent_long base-s0
+  # The entropy config's self-play twin (specs/occluded_selfplay_ent.yaml), the fourth
+  # self-play comparison with a sparring twin (occluded_critic_ent), started 2026-12-25.
+  for s in 0 1 2; do
+    m=$(minutes_left "results/occluded_selfplay_ent/base-s$s" 2000000) || m=70
+    run "$m" specs/occluded_selfplay_ent.yaml results/occluded_selfplay_ent "base-s$s"
+  done
   # (The shared sighting, its self-play twin and the entropy bonus at 2M finished on
   # 2026-12-23: their records are complete.)
   # (The faster critic's self-play twin finished on 2026-12-24: its record is complete, the
@@ -153,7 +157,7 @@ fi
 # The lanes are done (or END is near). Each run was recorded as it finished; once more,
 # in case a step was cut short. Stopped by the stop file, the queue ends here.
 [ ! -e "$STOP" ] || exit 0
-for name in occluded_critic occluded_critic_ent occluded_shared_sight occluded_critic_long occluded_selfplay_shared occluded_ent_long occluded_fine_map occluded_selfplay_critic occluded_long; do
+for name in occluded_critic occluded_critic_ent occluded_shared_sight occluded_critic_long occluded_selfplay_shared occluded_ent_long occluded_fine_map occluded_selfplay_critic occluded_selfplay_ent occluded_long; do
   [ -e results/$name/sweep.yaml ] || continue
   score_contest $name || echo "queue: scoring $name failed" >&2
   record results/$name records/$name

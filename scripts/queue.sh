@@ -87,7 +87,8 @@ lane() {
   m=$(minutes_left "results/occluded_ent_long/base-s0" 4000000) || m=140
   run "$m" specs/occluded_ent_long.yaml results/occluded_ent_long base-s0
   # The entropy config's self-play twin (specs/occluded_selfplay_ent.yaml), the fourth
-  # self-play comparison with a sparring twin (occluded_critic_ent), started 2026-12-25.
+  # self-play comparison with a sparring twin (occluded_critic_ent), finished 2026-12-25
+  # (its record is complete: a loss for the self-play team, as two of the three before).
   for s in 0 1 2; do
     m=$(minutes_left "results/occluded_selfplay_ent/base-s$s" 2000000) || m=70
     run "$m" specs/occluded_selfplay_ent.yaml results/occluded_selfplay_ent "base-s$s"

@@ -3,16 +3,17 @@
 Each pair is two record folders (``needsrl archive``) of the same config, seeds and budget,
 but for the team's sparring worlds: ``SELFPLAY=SPARRING``. The scores are read from the
 per-seed ``needsrl bench contest`` reports kept in each folder (``contest-*.md``: the team
-against ``evasive`` on the training layouts, and ``greedy_pursuit`` against the run's
-target), because one folder of the record (``occluded_selfplay``) lost its run folders and
-has only those reports. A seed scored in more than one report must agree in all of them.
+against each of :data:`OPPONENTS` on the training layouts, and ``greedy_pursuit`` against
+the run's target), because one folder of the record (``occluded_selfplay``) lost its run
+folders and has only those reports, whose per-run rows have one decimal. A seed scored in
+more than one report must agree in all of them.
 
-Against `evasive` and the held-out `hide` (:data:`OPPONENTS`), per pair: each side's mean over seeds with its 95% t interval, Welch's interval of the
-difference and its p value. Over pairs: the mean of the pairs' differences with a t
-interval over pairs (each config one sample: seeds of one config share its effect, so they
-are not independent samples of "self-play minus sparring"). Usage: ``python
-scripts/selfplay_pairs.py records/occluded_selfplay=records/occluded_lambda ...``; prints
-markdown."""
+Against each opponent, per pair: each side's mean over seeds with its 95% t interval,
+Welch's interval of the difference and its p value. Over pairs: the mean of the pairs'
+differences with a t interval over pairs (each config one sample: seeds of one config
+share its effect, so they are not independent samples of "self-play minus sparring").
+Usage: ``python scripts/selfplay_pairs.py records/occluded_selfplay=records/occluded_lambda
+...``; prints markdown."""
 
 from __future__ import annotations
 

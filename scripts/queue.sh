@@ -18,11 +18,13 @@ cd "$(dirname "$0")/.."
 BIN=${BIN:-.venv/bin}
 STOP=results/queue.stop
 rm -f "$STOP"
+# Every sweep the queue trains or scores, restored first and recorded last.
+SWEEPS="occluded_critic occluded_critic_ent occluded_shared_sight occluded_critic_long occluded_selfplay_shared occluded_ent_long occluded_fine_map occluded_selfplay_critic occluded_selfplay_ent occluded_long"
 # The runs finished in earlier sessions come back from their records (committed in
 # records/NAME), as finished runs. Fig. 4, occluded_lambda and occluded_selfplay are
 # complete (their records hold every score); occluded_critic is here for its run folders
 # (the 4M runs grow from them) and the final scoring; the others are still to train.
-for name in occluded_critic occluded_critic_ent occluded_shared_sight occluded_critic_long occluded_selfplay_shared occluded_ent_long occluded_fine_map occluded_selfplay_critic occluded_selfplay_ent occluded_long; do
+for name in $SWEEPS; do
   into=results/$name
   [ ! -e records/$name/sweep.yaml ] && [ ! -e records/$name/needsrl/sweep.yaml ] &&
     [ ! -d records/$name/benchmarl ] || $BIN/needsrl restore records/$name --into $into
@@ -158,7 +160,7 @@ fi
 # The lanes are done (or END is near). Each run was recorded as it finished; once more,
 # in case a step was cut short. Stopped by the stop file, the queue ends here.
 [ ! -e "$STOP" ] || exit 0
-for name in occluded_critic occluded_critic_ent occluded_shared_sight occluded_critic_long occluded_selfplay_shared occluded_ent_long occluded_fine_map occluded_selfplay_critic occluded_selfplay_ent occluded_long; do
+for name in $SWEEPS; do
   [ -e results/$name/sweep.yaml ] || continue
   score_contest $name || echo "queue: scoring $name failed" >&2
   record results/$name records/$name

@@ -6,7 +6,9 @@ per-seed ``needsrl bench contest`` reports kept in each folder (``contest-*.md``
 against each of :data:`OPPONENTS` on the training layouts, and ``greedy_pursuit`` against
 the run's target), because one folder of the record (``occluded_selfplay``) lost its run
 folders and has only those reports, whose per-run rows have one decimal. A seed scored in
-more than one report must agree in all of them.
+more than one report must agree in all of them. A report of runs of several folders
+(``bench contest`` labels them ``FOLDER/NAME``, e.g. a comparison with the twin kept
+beside the runs) is not read: its rows need not be this folder's runs.
 
 Against each opponent, per pair: each side's mean over seeds with its 95% t interval,
 Welch's interval of the difference and its p value. Over pairs: the mean of the pairs'
@@ -29,10 +31,10 @@ from needsrl.experiments.stats import RATE, format_interval, mean_interval, t_in
 OPPONENTS = ("evasive", "hide")
 """The scripted targets the teams are compared against: ``evasive``, the bar's (and the
 sparring worlds' opponent, so the sparring team's own), and ``hide``, held out from both."""
-TEAM_ROW = ("team vs evasive", "training layouts")
-TARGET_ROW = ("greedy_pursuit vs its target", "training layouts")
+LAYOUTS = "training layouts"
+TARGET_ROW = ("greedy_pursuit vs its target", LAYOUTS)
 ROW = re.compile(
-    r"^\|\s*[^|]*-s(\d+)\s*\|\s*([^|]+?)\s*\|\s*([^|]+?)\s*\|\s*([-\d.]+)\s*\|\s*([-\d.]+)\s*\|"
+    r"^\|\s*[^|/]*-s(\d+)\s*\|\s*([^|]+?)\s*\|\s*([^|]+?)\s*\|\s*([-\d.]+)\s*\|\s*([-\d.]+)\s*\|"
 )
 
 
@@ -60,7 +62,7 @@ def seed_scores(folder: Path, row: tuple[str, str]) -> dict[int, tuple[float, fl
 def pair_row(selfplay: Path, sparring: Path, opponent: str) -> tuple[str, float]:
     """The pair's table row against ``opponent`` and its difference of mean team returns
     (self-play minus sparring)."""
-    row = (f"team vs {opponent}", TEAM_ROW[1])
+    row = (f"team vs {opponent}", LAYOUTS)
     a, b = seed_scores(selfplay, row), seed_scores(sparring, row)
     seeds = sorted(set(a) & set(b))
     if not seeds:

@@ -36,7 +36,11 @@ def test_pairs_read_the_training_layout_rows_and_take_welch(tmp_path, capsys):
     _report(a, "base-s0", {0: (0.8, 10.0)})
     _report(a, "base-s1-s2", {1: (0.9, 20.0), 2: (0.7, 30.0)})
     _report(b, "3-seeds", {0: (0.9, 30.0), 1: (0.9, 40.0), 2: (0.9, 50.0)})
-    assert pairs.seed_scores(a, pairs.TEAM_ROW) == {0: (0.8, 10.0), 1: (0.9, 20.0), 2: (0.7, 30.0)}
+    assert pairs.seed_scores(a, ("team vs evasive", pairs.LAYOUTS)) == {
+        0: (0.8, 10.0),
+        1: (0.9, 20.0),
+        2: (0.7, 30.0),
+    }
     assert pairs.main([f"{a}={b}", f"{b}={a}"]) == 0
     out = capsys.readouterr().out
     assert "20.0 [-4.8, 44.8]" in out and "40.0 [15.2, 64.8]" in out  # means and t intervals
@@ -47,15 +51,25 @@ def test_pairs_read_the_training_layout_rows_and_take_welch(tmp_path, capsys):
     assert "-30.0 [-54.8, -5.2]" in hide and "-20.0 [-42.7, 2.7]" in hide
 
 
+def test_rows_of_runs_of_other_folders_are_not_read(tmp_path):
+    a = tmp_path / "a"
+    _report(a, "base-s0", {0: (0.8, 10.0)})
+    (a / "contest-vs-twin.md").write_text(
+        "| twin/base-s0 | team vs evasive | training layouts | 0.9 | 30.0 | 0.9 / 0.1 |\n"
+        "| a/base-s0 | team vs evasive | training layouts | 0.8 | 10.0 | 0.9 / 0.1 |\n"
+    )
+    assert pairs.seed_scores(a, ("team vs evasive", pairs.LAYOUTS)) == {0: (0.8, 10.0)}
+
+
 def test_reports_that_disagree_or_lack_the_row_are_refused(tmp_path):
     a = tmp_path / "a"
     _report(a, "base-s0", {0: (0.8, 10.0)})
     _report(a, "again", {0: (0.8, 11.0)})
     with pytest.raises(SystemExit, match="seed 0 scored"):
-        pairs.seed_scores(a, pairs.TEAM_ROW)
+        pairs.seed_scores(a, ("team vs evasive", pairs.LAYOUTS))
     empty = tmp_path / "empty"
     empty.mkdir()
     with pytest.raises(SystemExit, match="no contest"):
-        pairs.seed_scores(empty, pairs.TEAM_ROW)
+        pairs.seed_scores(empty, ("team vs evasive", pairs.LAYOUTS))
     with pytest.raises(SystemExit, match="SELFPLAY_RECORD=SPARRING_RECORD"):
         pairs.main([str(a)])

@@ -78,7 +78,9 @@ class TrainConfig:
     target_kl: float | None = None
     """Stop a robot's epochs early once an epoch's mean approximate KL from the rollout's policy passes this (CleanRL's ``target_kl`` tests the last minibatch instead); None: every epoch runs, as the paper's PPO."""
     ent_coef: float = 0.0
-    """Entropy bonus coefficient."""
+    """Entropy bonus coefficient of every trained robot (the target's too, unless target_ent_coef is set)."""
+    target_ent_coef: float | None = None
+    """The learning target's own entropy bonus coefficient; None: ent_coef. A bonus that helps the team can leave the target's policy too random to evade (BENCHMARKS.md, issue 9)."""
     vf_coef: float = 0.5
     """Value loss coefficient."""
     needs_coef: float = 1.0
@@ -242,6 +244,12 @@ class TrainConfig:
             v = getattr(self, f)
             check(v >= 0, f, "a number >= 0", v)
         check(
+            self.target_ent_coef is None or self.target_ent_coef >= 0,
+            "target_ent_coef",
+            "null or a number >= 0",
+            self.target_ent_coef,
+        )
+        check(
             isinstance(self.select_every, int) and self.select_every >= 0,
             "select_every",
             "an integer >= 0",
@@ -272,6 +280,12 @@ class TrainConfig:
     def agent_configs(self) -> dict[str, AgentConfig]:
         """Each robot's AgentConfig by agent id: the team's for UAV and UGV, the target's."""
         return {UAV: self.team_agent, UGV: self.team_agent, TARGET: self.target_agent}
+
+    def ent_coef_of(self, agent: str) -> float:
+        """The entropy bonus coefficient of one robot's PPO loss (target_ent_coef for the target when set)."""
+        if agent == TARGET and self.target_ent_coef is not None:
+            return self.target_ent_coef
+        return self.ent_coef
 
     @property
     def sparring_worlds(self) -> int:

@@ -115,11 +115,14 @@ def ppo_update(
     data: RobotRollout,
     cfg: TrainConfig,
     orders: torch.Tensor,
+    ent_coef: float | None = None,
 ) -> dict[str, float]:
     """Epochs of clipped PPO over whole sequences, in ``orders`` (from :func:`sequence_orders`);
     returns the update's mean metrics and ``losses/epochs``, the epochs run: with
     ``cfg.target_kl`` the epochs stop once one's mean approximate KL passes it (the orders
-    are drawn for every epoch all the same, so the random streams do not depend on it)."""
+    are drawn for every epoch all the same, so the random streams do not depend on it).
+    ``ent_coef`` is this robot's entropy bonus (``cfg.ent_coef_of(agent)``); None: ``cfg.ent_coef``."""
+    ent_coef = cfg.ent_coef if ent_coef is None else ent_coef
     seqs = to_sequences(data, cfg.seq_len)
     total = seqs.actions.shape[1]
     size = total // cfg.minibatches
@@ -151,7 +154,7 @@ def ppo_update(
                 needs_loss = F.huber_loss(aligned, mb.labels, delta=net.config.huber_delta)
             else:
                 needs_loss = torch.zeros(())
-            loss = pg_loss + cfg.vf_coef * v_loss - cfg.ent_coef * ent + cfg.needs_coef * needs_loss
+            loss = pg_loss + cfg.vf_coef * v_loss - ent_coef * ent + cfg.needs_coef * needs_loss
             optimizer.zero_grad(set_to_none=True)
             loss.backward()
             grad_norm = torch.nn.utils.clip_grad_norm_(net.parameters(), cfg.max_grad_norm)

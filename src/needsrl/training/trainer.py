@@ -296,7 +296,12 @@ class Trainer:
 
         def update(a: str) -> dict[str, float]:
             return ppo_update(
-                self.agents.networks[a], self.optimizers[a], self.buffers[a], cfg, orders[a]
+                self.agents.networks[a],
+                self.optimizers[a],
+                self.buffers[a],
+                cfg,
+                orders[a],
+                ent_coef=cfg.ent_coef_of(a),
             )
 
         if self.pool is None:  # one update after another, each on all threads

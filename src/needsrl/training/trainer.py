@@ -295,14 +295,8 @@ class Trainer:
             orders[a] = sequence_orders(buf, cfg, self.generator)
 
         def update(a: str) -> dict[str, float]:
-            return ppo_update(
-                self.agents.networks[a],
-                self.optimizers[a],
-                self.buffers[a],
-                cfg,
-                orders[a],
-                ent_coef=cfg.ent_coef_of(a),
-            )
+            net, opt, buf = self.agents.networks[a], self.optimizers[a], self.buffers[a]
+            return ppo_update(net, opt, buf, cfg, orders[a], ent_coef=cfg.ent_coef_of(a))
 
         if self.pool is None:  # one update after another, each on all threads
             torch.set_num_threads(self.threads)

@@ -8,7 +8,8 @@ from pathlib import Path
 import pytest
 from scipy import stats
 
-from needsrl.bench.contest_bench import _names, label_groups, summary_lines
+from needsrl.bench.contest_bench import _names, label_groups, summary_lines, world_kinds
+from needsrl.training.config import TrainConfig
 
 
 def row(folder: str, run: str, success: float, ret: float, **kw) -> dict:
@@ -109,4 +110,13 @@ def test_a_match_the_first_group_lacks_is_named_not_dropped():
     lines = summary_lines(rows)
     assert lines[-1] == (
         "Not in a/base, so not compared: b/base: greedy_pursuit vs its target, training layouts."
+    )
+
+
+def test_the_run_line_names_every_kind_of_training_world():
+    default = TrainConfig()
+    assert world_kinds(default) == "sparring 8 / target sparring 0 of 32 worlds"
+    league = TrainConfig(sparring_fraction=0.0, pool_fraction=0.25)
+    assert world_kinds(league) == (
+        "sparring 0 / target sparring 0 / past target 8 / past team 8 of 32 worlds"
     )

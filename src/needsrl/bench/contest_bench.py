@@ -156,6 +156,15 @@ def _terms(terms: dict[str, float] | None) -> str:
     return " / ".join(f"{terms[k]:.1f}" for k in NEED_TERMS)
 
 
+def world_kinds(cfg: TrainConfig) -> str:
+    """The run's training worlds by opponent, e.g. ``sparring 8 / target sparring 0 of 32
+    worlds``; with the opponent pool, its past-target and past-team worlds too."""
+    kinds = f"sparring {cfg.sparring_worlds} / target sparring {cfg.target_sparring_worlds}"
+    if cfg.pool_worlds:
+        kinds += f" / past target {cfg.pool_worlds} / past team {cfg.pool_worlds}"
+    return f"{kinds} of {cfg.num_envs} worlds"
+
+
 def run_contest_bench(runs: list[Path], episodes: int = 100) -> str:
     """Per-run rows of :func:`contest_results`, then the per-group summary over seeds."""
     results = [row for run in runs for row in contest_results(run, episodes)]
@@ -190,8 +199,7 @@ def run_contest_bench(runs: list[Path], episodes: int = 100) -> str:
         lines.append(
             f"\n{labels.get((names['folder'], names['run']), names['run'])}: "
             f"{counters(run)['env_steps']:,} env-steps, scenario "
-            f"{cfg.env.scenario}, seed {cfg.seed}, sparring {cfg.sparring_worlds} / target "
-            f"sparring {cfg.target_sparring_worlds} of {cfg.num_envs} worlds."
+            f"{cfg.env.scenario}, seed {cfg.seed}, {world_kinds(cfg)}."
         )
     return "\n".join(lines)
 

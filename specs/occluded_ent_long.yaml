@@ -11,6 +11,10 @@
 # run folder when one is there (total_env_steps is a resumable field), else from scratch.
 # Scored as the others: `needsrl bench contest --runs ...` and each learned target by
 # `needsrl evaluate RUN --team greedy_pursuit --episodes 500 --json`.
+# Seeds 3 and 4 added on 2026-12-25 after the three seeds' reading (above greedy_pursuit on
+# the mean in success and return, beyond noise in neither), to narrow the intervals; they
+# train from scratch to 4M (there are no occluded_critic_ent runs of those seeds to grow
+# from), which is the same run. BENCHMARKS.md reports the three seeds and the five apart.
 name: occluded_ent_long
 base:
   total_env_steps: 4000000
@@ -18,4 +22,4 @@ base:
   gae_lambda: 0.5
   critic_lr: 0.001
   ent_coef: 0.01
-seeds: [0, 1, 2]
+seeds: [0, 1, 2, 3, 4]

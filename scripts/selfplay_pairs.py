@@ -13,7 +13,9 @@ beside the runs) is not read: its rows need not be this folder's runs.
 Against each opponent, per pair: each side's mean over seeds with its 95% t interval,
 Welch's interval of the difference and its p value. Over pairs: the mean of the pairs'
 differences with a t interval over pairs (each config one sample: seeds of one config
-share its effect, so they are not independent samples of "self-play minus sparring").
+share its effect, so they are not independent samples of "self-play minus sparring");
+pairs that share a sparring twin share its seeds' noise too, so their differences are
+averaged into one sample per twin first.
 Usage: ``python scripts/selfplay_pairs.py records/occluded_selfplay=records/occluded_lambda
 ...``; prints markdown."""
 
@@ -103,17 +105,27 @@ def main(argv: list[str] | None = None) -> int:
             "|---|---|---|---:|---:|---:|---:|---:|",
         ]
         diffs = []
+        by_twin: dict[Path, list[float]] = {}
         for selfplay, sparring in folders:
             line, diff = pair_row(selfplay, sparring, opponent)
             lines.append(line)
             diffs.append(diff)
-        lines += [
-            "",
-            f"Over {len(diffs)} pairs, self-play minus sparring (mean of the pairs' differences, "
-            f"t interval over pairs): {mean_interval(diffs, 1)}; "
-            f"self-play ahead in {int(np.sum(np.asarray(diffs) > 0))} of {len(diffs)}.",
-            "",
-        ]
+            by_twin.setdefault(sparring.resolve(), []).append(diff)
+        ahead = f"self-play ahead in {int(np.sum(np.asarray(diffs) > 0))} of {len(diffs)}."
+        if len(by_twin) == len(diffs):
+            over = (
+                f"Over {len(diffs)} pairs, self-play minus sparring (mean of the pairs' "
+                f"differences, t interval over pairs): {mean_interval(diffs, 1)}; {ahead}"
+            )
+        else:  # pairs of one twin share its seeds' noise: one sample per twin
+            samples = [float(np.mean(d)) for d in by_twin.values()]
+            over = (
+                f"Over {len(diffs)} pairs of {len(samples)} sparring twins, self-play minus "
+                "sparring (pairs that share a twin share its seeds, so their differences are "
+                f"averaged into one sample first; t interval over twins): "
+                f"{mean_interval(samples, 1)}; {ahead}"
+            )
+        lines += ["", over, ""]
     print("\n".join(lines))
     return 0
 

@@ -73,3 +73,19 @@ def test_reports_that_disagree_or_lack_the_row_are_refused(tmp_path):
         pairs.seed_scores(empty, ("team vs evasive", pairs.LAYOUTS))
     with pytest.raises(SystemExit, match="SELFPLAY_RECORD=SPARRING_RECORD"):
         pairs.main([str(a)])
+
+
+def test_pairs_that_share_a_sparring_twin_count_once_over_pairs(tmp_path, capsys):
+    twin, other = tmp_path / "twin", tmp_path / "other"
+    _report(twin, "3", {0: (0.9, 30.0), 1: (0.9, 40.0), 2: (0.9, 50.0)})
+    _report(other, "3", {0: (0.9, 0.0), 1: (0.9, 10.0), 2: (0.9, 20.0)})
+    means = {"a": 20.0, "c": 60.0, "d": 30.0}  # differences -20 and +20 (twin), +20 (other)
+    for name, mean in means.items():
+        rows = {s: (0.8, mean + 10.0 * (s - 1)) for s in range(3)}
+        _report(tmp_path / name, "3", rows)
+    a, c, d = (tmp_path / n for n in means)
+    assert pairs.main([f"{a}={twin}", f"{c}={twin}", f"{d}={other}"]) == 0
+    evasive = capsys.readouterr().out.split("Against `hide`")[0]
+    # The twin's two pairs average to 0, one sample beside the other pair's +20: t over 2.
+    assert "Over 3 pairs of 2 sparring twins" in evasive
+    assert "10.0 [-117.1, 137.1]; self-play ahead in 2 of 3" in evasive

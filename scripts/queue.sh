@@ -83,11 +83,16 @@ record() {  # OUT RECORDS: `needsrl archive`, one lane at a time (both may keep 
 # other lane holds. (Issue 11's comparison is complete: records/baselines.)
 lane() {
   # Issue 9: the entropy-bonus config at 4M env-steps (specs/occluded_ent_long.yaml):
-  # seeds 1 and 2 finished on 2026-12-23 and 24, seed 0 on 2026-12-25 (its record is
-  # complete; above greedy_pursuit on the mean over the three, BENCHMARKS.md). A restored
-  # record is a finished run, so this step returns at once.
-  m=$(minutes_left "results/occluded_ent_long/base-s0" 4000000) || m=140
-  run "$m" specs/occluded_ent_long.yaml results/occluded_ent_long base-s0
+  # seeds 1 and 2 finished on 2026-12-23 and 24, seed 0 on 2026-12-25 (their records are
+  # complete; above greedy_pursuit on the mean over the three, BENCHMARKS.md), and a
+  # restored record is a finished run, so their steps return at once. Seeds 3 and 4 (added
+  # to narrow the intervals) started on 2026-12-25 and resume from their checkpoints.
+  for s in 0 1 2 3 4; do
+    m=$(minutes_left "results/occluded_ent_long/base-s$s" 4000000) || m=140
+    run "$m" specs/occluded_ent_long.yaml results/occluded_ent_long "base-s$s"
+  done
+  # (The entropy config's self-play with the opponent pool, specs/occluded_league_ent.yaml,
+  # finished on 2026-12-25: its record is complete, the fifth loss or tie of the team.)
   # The entropy config's self-play twin (specs/occluded_selfplay_ent.yaml), the fourth
   # self-play comparison with a sparring twin (occluded_critic_ent), finished 2026-12-25
   # (its record is complete: a loss for the self-play team, as two of the three before).

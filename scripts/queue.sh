@@ -92,7 +92,8 @@ lane() {
     run "$m" specs/occluded_ent_long.yaml results/occluded_ent_long "base-s$s"
   done
   # (The entropy config's self-play with the opponent pool, specs/occluded_league_ent.yaml,
-  # finished on 2026-12-25: its record is complete, the fifth loss or tie of the team.)
+  # finished on 2026-12-25: its record is complete, the fifth comparison with a sparring
+  # twin and another loss for the self-play team.)
   # The entropy config's self-play twin (specs/occluded_selfplay_ent.yaml), the fourth
   # self-play comparison with a sparring twin (occluded_critic_ent), finished 2026-12-25
   # (its record is complete: a loss for the self-play team, as two of the three before).

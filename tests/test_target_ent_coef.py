@@ -34,6 +34,11 @@ def test_a_negative_target_ent_coef_is_refused_by_name(bad):
         TrainConfig(target_ent_coef=bad)
 
 
+def test_target_ent_coef_is_refused_for_a_target_that_does_not_train():
+    with pytest.raises(ValueError, match="target_ent_coef.*null unless target is learn"):
+        TrainConfig(target="evasive", target_ent_coef=0.0)
+
+
 def test_the_target_loss_uses_its_own_coefficient_and_the_team_keeps_ent_coef(tmp_path):
     torch.set_num_threads(1)
     both = _first_update(train_small(tmp_path / "both", ent_coef=0.5, torch_threads=1))

@@ -80,7 +80,7 @@ class TrainConfig:
     ent_coef: float = 0.0
     """Entropy bonus coefficient of every trained robot (the target's too, unless target_ent_coef is set)."""
     target_ent_coef: float | None = None
-    """The learning target's own entropy bonus coefficient; None: ent_coef. A bonus that helps the team can leave the target's policy too random to evade (BENCHMARKS.md, issue 9)."""
+    """The learning target's own entropy bonus coefficient (target learn only); None: ent_coef. With ent_coef 0.01 for all, the learned targets evaded least of the configs tried (BENCHMARKS.md, issue 9)."""
     vf_coef: float = 0.5
     """Value loss coefficient."""
     needs_coef: float = 1.0
@@ -247,6 +247,12 @@ class TrainConfig:
             self.target_ent_coef is None or self.target_ent_coef >= 0,
             "target_ent_coef",
             "null or a number >= 0",
+            self.target_ent_coef,
+        )
+        check(
+            self.target_ent_coef is None or self.target == "learn",
+            "target_ent_coef",
+            "null unless target is learn (a frozen or scripted target is not trained)",
             self.target_ent_coef,
         )
         check(

@@ -34,8 +34,8 @@ def test_an_exception_inside_an_update_keeps_the_last_checkpoint(tmp_path, monke
     before = (tmp_path / "checkpoint.pt").read_bytes()
     real = trainer_module.ppo_update
 
-    def half_then_crash(net, optimizer, *args):
-        real(net, optimizer, *args)  # the first robot's update is applied ...
+    def half_then_crash(net, optimizer, *args, **kwargs):
+        real(net, optimizer, *args, **kwargs)  # the first robot's update is applied ...
         raise RuntimeError("a bug in the middle of an update")  # ... then it crashes
 
     monkeypatch.setattr(trainer_module, "ppo_update", half_then_crash)
@@ -58,13 +58,13 @@ def test_a_second_ctrl_c_stops_at_once_and_keeps_a_consistent_checkpoint(tmp_pat
     real = trainer_module.ppo_update
     calls = {"n": 0}
 
-    def interrupted(net, optimizer, *args):
+    def interrupted(net, optimizer, *args, **kwargs):
         calls["n"] += 1
         if calls["n"] == 4:  # inside the second update: Ctrl-C, and again a second later
             os.kill(os.getpid(), signal.SIGINT)
-            real(net, optimizer, *args)
+            real(net, optimizer, *args, **kwargs)
             os.kill(os.getpid(), signal.SIGINT)
-        return real(net, optimizer, *args)
+        return real(net, optimizer, *args, **kwargs)
 
     monkeypatch.setattr(trainer_module, "ppo_update", interrupted)
     t = Trainer(cfg, tmp_path)
@@ -170,8 +170,8 @@ def test_the_target_learns_from_its_own_worlds_only(tmp_path, monkeypatch):
     captured = {}
     real_update = trainer_module.ppo_update
 
-    def capture(net, optimizer, data, cfg_, orders):
-        out = real_update(net, optimizer, data, cfg_, orders)
+    def capture(net, optimizer, data, cfg_, orders, **kwargs):
+        out = real_update(net, optimizer, data, cfg_, orders, **kwargs)
         if net is t.agents.networks["target_0"]:
             captured["data"] = data
             captured["metrics"] = out

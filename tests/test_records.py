@@ -3,6 +3,7 @@ as finished, draws the same Fig. 4, and refuses what it cannot do without its ne
 
 from __future__ import annotations
 
+import dataclasses
 import gzip
 import json
 import shutil
@@ -203,3 +204,22 @@ def test_fig3_refuses_a_sweep_whose_all_needs_runs_have_not_finished(quick_fig4,
     )
     with pytest.raises(InputError, match=f"{ALL_S0} not finished"):
         all_needs_runs(sweep)
+
+
+def test_records_restore_into_a_sweep_folder_whose_spec_added_seeds(records, tmp_path):
+    # The records were archived at seeds 0 and 1; the folder's spec has a seed 2 since
+    # (partly trained there): the records fill in, and the folder keeps its longer spec.
+    from needsrl.experiments.sweep import load_spec, save_spec
+
+    spec = load_spec(records / SPEC_FILE)
+    grown = dataclasses.replace(spec, seeds=(*spec.seeds, max(spec.seeds) + 1))
+    sweep = tmp_path / "grown"
+    save_spec(grown, sweep)
+    done = restore_records(records, sweep)
+    assert len(done["restored"]) == 8 and done["kept"] == []
+    assert load_spec(sweep / SPEC_FILE) == grown
+    # A folder whose spec differs in anything but added seeds is still refused by name.
+    other = dataclasses.replace(grown, base={**grown.base, "gamma": 0.5})
+    save_spec(other, tmp_path / "other")
+    with pytest.raises(InputError, match="the spec differs .* base.gamma"):
+        restore_records(records, tmp_path / "other")

@@ -23,6 +23,7 @@ folder itself, and says so.
 
 from __future__ import annotations
 
+import dataclasses
 import gzip
 import json
 import shutil
@@ -219,14 +220,26 @@ def restore_records(records: str | Path, sweep: str | Path) -> dict[str, list[st
     """Copy the records in ``records`` into the sweep folder ``sweep`` (made if missing),
     each only where that run has no folder yet; returns ``{"restored": names, "kept":
     names}``, the second the runs left as they were. The records' spec is checked against
-    the sweep's as a sweep checks its own."""
-    from needsrl.experiments.sweep import SPEC_FILE, check_spec_file, load_spec, plan, save_spec
+    the sweep's as a sweep checks its own, but the sweep's may list more seeds after the
+    records' (seeds added since they were archived: their runs are the folder's own)."""
+    from needsrl.experiments.sweep import (
+        SPEC_FILE,
+        _has_more_seeds,
+        check_spec_file,
+        load_spec,
+        plan,
+        save_spec,
+    )
 
     records, sweep = Path(records), Path(sweep)
     if not (records / SPEC_FILE).exists():
         raise InputError(f"{records}: no {SPEC_FILE}; allowed: a folder `needsrl archive` wrote")
     spec = load_spec(records / SPEC_FILE)
-    check_spec_file(sweep, spec)
+    if _has_more_seeds(sweep / SPEC_FILE, spec):  # the rest must agree all the same
+        seeds = load_spec(sweep / SPEC_FILE).seeds
+        check_spec_file(sweep, dataclasses.replace(spec, seeds=seeds))
+    else:
+        check_spec_file(sweep, spec)
     sweep.mkdir(parents=True, exist_ok=True)
     restored, kept = [], []
     for r in plan(spec, records / SPEC_FILE):

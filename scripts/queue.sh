@@ -19,7 +19,7 @@ BIN=${BIN:-.venv/bin}
 STOP=results/queue.stop
 rm -f "$STOP"
 # Every sweep the queue trains or scores, restored first and recorded last.
-SWEEPS="occluded_critic occluded_critic_ent occluded_shared_sight occluded_critic_long occluded_selfplay_shared occluded_ent_long occluded_fine_map occluded_selfplay_critic occluded_selfplay_ent occluded_long"
+SWEEPS="occluded_critic occluded_critic_ent occluded_shared_sight occluded_critic_long occluded_selfplay_shared occluded_ent_long occluded_fine_map occluded_selfplay_critic occluded_selfplay_ent occluded_selfplay_tent0 occluded_long"
 # The runs finished in earlier sessions come back from their records (committed in
 # records/NAME), as finished runs. Fig. 4, occluded_lambda and occluded_selfplay are
 # complete (their records hold every score); occluded_critic is here for its run folders
@@ -90,6 +90,12 @@ lane() {
   for s in 0 1 2 3 4; do
     m=$(minutes_left "results/occluded_ent_long/base-s$s" 4000000) || m=140
     run "$m" specs/occluded_ent_long.yaml results/occluded_ent_long "base-s$s"
+  done
+  # The entropy bonus for the team only in self-play (specs/occluded_selfplay_tent0.yaml),
+  # the sixth self-play comparison with a sparring twin (occluded_critic_ent).
+  for s in 0 1 2; do
+    m=$(minutes_left "results/occluded_selfplay_tent0/base-s$s" 2000000) || m=70
+    run "$m" specs/occluded_selfplay_tent0.yaml results/occluded_selfplay_tent0 "base-s$s"
   done
   # (The entropy config's self-play with the opponent pool, specs/occluded_league_ent.yaml,
   # finished on 2026-12-25: its record is complete, the fifth comparison with a sparring

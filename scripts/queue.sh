@@ -19,7 +19,7 @@ BIN=${BIN:-.venv/bin}
 STOP=results/queue.stop
 rm -f "$STOP"
 # Every sweep the queue trains or scores, restored first and recorded last.
-SWEEPS="occluded_critic occluded_critic_ent occluded_shared_sight occluded_critic_long occluded_selfplay_shared occluded_ent_long occluded_fine_map occluded_selfplay_critic occluded_selfplay_ent occluded_selfplay_tent0 occluded_long"
+SWEEPS="occluded_critic occluded_critic_ent occluded_shared_sight occluded_critic_long occluded_selfplay_shared occluded_ent_long occluded_fine_map occluded_selfplay_critic occluded_selfplay_ent occluded_selfplay_track occluded_selfplay_tent0 occluded_long"
 # The runs finished in earlier sessions come back from their records (committed in
 # records/NAME), as finished runs. Fig. 4, occluded_lambda and occluded_selfplay are
 # complete (their records hold every score); occluded_critic is here for its run folders
@@ -83,16 +83,22 @@ record() {  # OUT RECORDS: `needsrl archive`, one lane at a time (both may keep 
 # other lane holds. (Issue 11's comparison is complete: records/baselines.)
 lane() {
   # Issue 9: the entropy-bonus config at 4M env-steps (specs/occluded_ent_long.yaml):
-  # seeds 1 and 2 finished on 2026-12-23 and 24, seed 0 on 2026-12-25 (their records are
-  # complete; above greedy_pursuit on the mean over the three, BENCHMARKS.md), and a
-  # restored record is a finished run, so their steps return at once. Seeds 3 and 4 (added
-  # to narrow the intervals) started on 2026-12-25 and resume from their checkpoints.
+  # all five seeds finished (seeds 3 and 4, added to narrow the intervals, on 2026-12-25);
+  # their records are complete, and a restored record is a finished run, so these steps
+  # return at once.
   for s in 0 1 2 3 4; do
     m=$(minutes_left "results/occluded_ent_long/base-s$s" 4000000) || m=140
     run "$m" specs/occluded_ent_long.yaml results/occluded_ent_long "base-s$s"
   done
+  # Self-play whose target negates only the team's tracking
+  # (specs/occluded_selfplay_track.yaml): seed 0 finished on 2026-12-25, seeds 1 and 2
+  # resume from their checkpoints.
+  for s in 0 1 2; do
+    m=$(minutes_left "results/occluded_selfplay_track/base-s$s" 2000000) || m=70
+    run "$m" specs/occluded_selfplay_track.yaml results/occluded_selfplay_track "base-s$s"
+  done
   # The entropy bonus for the team only in self-play (specs/occluded_selfplay_tent0.yaml),
-  # the sixth self-play comparison with a sparring twin (occluded_critic_ent).
+  # the seventh self-play comparison with a sparring twin (occluded_critic_ent).
   for s in 0 1 2; do
     m=$(minutes_left "results/occluded_selfplay_tent0/base-s$s" 2000000) || m=70
     run "$m" specs/occluded_selfplay_tent0.yaml results/occluded_selfplay_tent0 "base-s$s"

@@ -79,6 +79,14 @@ PY
 record() {  # OUT RECORDS: `needsrl archive`, one lane at a time (both may keep one sweep)
   flock "$2.lock" $BIN/needsrl archive "$1" --out "$2" || echo "queue: archive $1 failed" >&2
 }
+seeds() {  # NAME TOTAL_ENV_STEPS MINUTES SEED...: each seed's run of specs/NAME.yaml in
+  # results/NAME, estimated by minutes_left (MINUTES when that fails)
+  local name=$1 total=$2 fallback=$3 s m; shift 3
+  for s in "$@"; do
+    m=$(minutes_left "results/$name/base-s$s" "$total") || m=$fallback
+    run "$m" "specs/$name.yaml" "results/$name" "base-s$s"
+  done
+}
 # The order is what a session can finish; both lanes walk this list and skip a run the
 # other lane holds. (Issue 11's comparison is complete: records/baselines.)
 lane() {
@@ -86,33 +94,21 @@ lane() {
   # all five seeds finished (seeds 3 and 4, added to narrow the intervals, on 2026-12-25);
   # their records are complete, and a restored record is a finished run, so these steps
   # return at once.
-  for s in 0 1 2 3 4; do
-    m=$(minutes_left "results/occluded_ent_long/base-s$s" 4000000) || m=140
-    run "$m" specs/occluded_ent_long.yaml results/occluded_ent_long "base-s$s"
-  done
+  seeds occluded_ent_long 4000000 140 0 1 2 3 4
   # Self-play whose target negates only the team's tracking
   # (specs/occluded_selfplay_track.yaml): seed 0 finished on 2026-12-25, seeds 1 and 2
   # resume from their checkpoints.
-  for s in 0 1 2; do
-    m=$(minutes_left "results/occluded_selfplay_track/base-s$s" 2000000) || m=70
-    run "$m" specs/occluded_selfplay_track.yaml results/occluded_selfplay_track "base-s$s"
-  done
+  seeds occluded_selfplay_track 2000000 70 0 1 2
   # The entropy bonus for the team only in self-play (specs/occluded_selfplay_tent0.yaml),
   # the seventh self-play comparison with a sparring twin (occluded_critic_ent).
-  for s in 0 1 2; do
-    m=$(minutes_left "results/occluded_selfplay_tent0/base-s$s" 2000000) || m=70
-    run "$m" specs/occluded_selfplay_tent0.yaml results/occluded_selfplay_tent0 "base-s$s"
-  done
+  seeds occluded_selfplay_tent0 2000000 70 0 1 2
   # (The entropy config's self-play with the opponent pool, specs/occluded_league_ent.yaml,
   # finished on 2026-12-25: its record is complete, the fifth comparison with a sparring
   # twin and another loss for the self-play team.)
   # The entropy config's self-play twin (specs/occluded_selfplay_ent.yaml), the fourth
   # self-play comparison with a sparring twin (occluded_critic_ent), finished 2026-12-25
   # (its record is complete: a loss for the self-play team, as two of the three before).
-  for s in 0 1 2; do
-    m=$(minutes_left "results/occluded_selfplay_ent/base-s$s" 2000000) || m=70
-    run "$m" specs/occluded_selfplay_ent.yaml results/occluded_selfplay_ent "base-s$s"
-  done
+  seeds occluded_selfplay_ent 2000000 70 0 1 2
   # (The shared sighting, its self-play twin and the entropy bonus at 2M finished on
   # 2026-12-23: their records are complete.)
   # (The faster critic's self-play twin finished on 2026-12-24: its record is complete, the

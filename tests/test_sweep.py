@@ -16,8 +16,8 @@ from needsrl.experiments.sweep import (
     SPEC_FILE,
     SUMMARY_FILE,
     SweepSpec,
-    _has_more_seeds,
     cell_name,
+    has_more_seeds,
     load_spec,
     plan,
     run_sweep,
@@ -189,7 +189,7 @@ def test_only_trains_the_runs_named_and_seeds_may_be_added(local, tmp_path, caps
         run_sweep(grown, out, progress=False, only=["own-*"])
     # A sweep of the old seeds that checked the folder before the grown one saved its spec
     # does not shrink the saved spec (and a later one is refused, as any changed spec is).
-    assert _has_more_seeds(out / SPEC_FILE, SPEC) and not _has_more_seeds(out / SPEC_FILE, grown)
+    assert has_more_seeds(out / SPEC_FILE, SPEC) and not has_more_seeds(out / SPEC_FILE, grown)
     with pytest.raises(InputError, match=r"seeds may be added after \[3, 5\]"):
         run_sweep(SPEC, out, progress=False)
     spec = tmp_path / "grown.yaml"

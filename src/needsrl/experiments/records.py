@@ -224,8 +224,8 @@ def restore_records(records: str | Path, sweep: str | Path) -> dict[str, list[st
     records' (seeds added since they were archived: their runs are the folder's own)."""
     from needsrl.experiments.sweep import (
         SPEC_FILE,
-        _has_more_seeds,
         check_spec_file,
+        has_more_seeds,
         load_spec,
         plan,
         save_spec,
@@ -235,7 +235,7 @@ def restore_records(records: str | Path, sweep: str | Path) -> dict[str, list[st
     if not (records / SPEC_FILE).exists():
         raise InputError(f"{records}: no {SPEC_FILE}; allowed: a folder `needsrl archive` wrote")
     spec = load_spec(records / SPEC_FILE)
-    if _has_more_seeds(sweep / SPEC_FILE, spec):  # the rest must agree all the same
+    if has_more_seeds(sweep / SPEC_FILE, spec):  # the rest must agree all the same
         seeds = load_spec(sweep / SPEC_FILE).seeds
         check_spec_file(sweep, dataclasses.replace(spec, seeds=seeds))
     else:

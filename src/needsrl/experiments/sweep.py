@@ -217,11 +217,11 @@ def save_spec(spec: SweepSpec, out: Path) -> None:
     """Save ``spec`` as the sweep folder's spec, unless the saved one has every seed of it
     and more (another sweep of the folder added seeds after this one checked it)."""
     out.mkdir(parents=True, exist_ok=True)
-    if not _has_more_seeds(out / SPEC_FILE, spec):
+    if not has_more_seeds(out / SPEC_FILE, spec):
         save_yaml(spec, out / SPEC_FILE)
 
 
-def _has_more_seeds(path: Path, spec: SweepSpec) -> bool:
+def has_more_seeds(path: Path, spec: SweepSpec) -> bool:
     """Whether the saved spec at ``path`` has every seed of ``spec`` and more: another
     sweep of the folder added seeds after this one checked it, and keeps its record."""
     if not path.exists():

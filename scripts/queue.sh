@@ -19,7 +19,7 @@ BIN=${BIN:-.venv/bin}
 STOP=results/queue.stop
 rm -f "$STOP"
 # Every sweep the queue trains or scores, restored first and recorded last.
-SWEEPS="occluded_critic occluded_critic_ent occluded_shared_sight occluded_critic_long occluded_selfplay_shared occluded_ent_long occluded_fine_map occluded_selfplay_critic occluded_selfplay_ent occluded_selfplay_track occluded_selfplay_tent0 occluded_long"
+SWEEPS="occluded_critic occluded_critic_ent occluded_shared_sight occluded_critic_long occluded_selfplay_shared occluded_ent_long occluded_fine_map occluded_selfplay_critic occluded_selfplay_ent occluded_selfplay_track occluded_selfplay_tent0 occluded_selfplay_oracle occluded_long"
 # The runs finished in earlier sessions come back from their records (committed in
 # records/NAME), as finished runs. Fig. 4, occluded_lambda and occluded_selfplay are
 # complete (their records hold every score); occluded_critic is here for its run folders
@@ -102,6 +102,10 @@ lane() {
   # The entropy bonus for the team only in self-play (specs/occluded_selfplay_tent0.yaml),
   # the seventh self-play comparison with a sparring twin (occluded_critic_ent).
   seeds occluded_selfplay_tent0 2000000 70 0 1 2
+  # Self-play against a target that knows where the pursuers are
+  # (specs/occluded_selfplay_oracle.yaml): does a harder learned opponent make the
+  # self-play team reach its sparring twin (occluded_critic_ent) against evasive?
+  seeds occluded_selfplay_oracle 2000000 70 0 1 2
   # (The entropy config's self-play with the opponent pool, specs/occluded_league_ent.yaml,
   # finished on 2026-12-25: its record is complete, the fifth comparison with a sparring
   # twin and another loss for the self-play team.)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import pytest
 import torch
 
 from needsrl.cli.main import main
@@ -32,6 +33,19 @@ def test_train_resume_evaluate_render(tmp_path, capsys):
     results = json.loads(capsys.readouterr().out)
     assert [r["actions"] for r in results] == ["mean", "sampled"]
     assert all(r["episodes"] == 3 and 0 <= r["success_rate"] <= 1 for r in results)
+    assert all(r["seed"] == 1_000_000 for r in results)  # EVAL_SEED, the contest's episodes
+    fresh = ["evaluate", str(run), "--episodes", "3", "--target", "evasive", "--actions", "mean"]
+    assert main([*fresh, "--seed", "1000100", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["seed"] == 1_000_100
+    # Episodes that replay the run's first training worlds (seed 0 on, 2 worlds) or the
+    # validation worlds that pick best.pt (2,000,000 on) are refused, named.
+    assert main([*fresh, "--seed", "1"]) == 2
+    assert "seed: episodes 1 to 3 overlap the run's training worlds" in capsys.readouterr().err
+    assert main([*fresh, "--seed", "1999999"]) == 2
+    assert "overlap the run's validation worlds" in capsys.readouterr().err
+    with pytest.raises(SystemExit):  # argparse refuses it before the command runs
+        main([*fresh, "--seed", "-1"])
+    assert "--seed: got '-1'; allowed: an integer >= 0" in capsys.readouterr().err
     assert (
         main(["render", "--run", str(run), "--out", str(tmp_path / "gif"), "--target", "evasive"])
         == 0
@@ -62,8 +76,6 @@ def test_bad_input_gives_one_clear_line(tmp_path, capsys):
 
 def test_a_bug_keeps_its_traceback(monkeypatch):
     """Only the project's InputError becomes one line; a ValueError from a bug propagates."""
-    import pytest
-
     from needsrl.cli import evaluate as cli
 
     def broken(args):

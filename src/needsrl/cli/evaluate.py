@@ -8,6 +8,7 @@ import json
 from pathlib import Path
 from typing import Any
 
+from needsrl.cli.common import non_negative as _non_negative
 from needsrl.cli.common import positive as _positive
 from needsrl.configs import InputError, apply_overrides, parse_cli_overrides
 from needsrl.policies import TEAM_POLICIES
@@ -15,8 +16,9 @@ from needsrl.world.config import EnvConfig
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    from needsrl.experiments.evaluate import evaluate_run, evaluate_scripted
+    from needsrl.experiments.evaluate import EVAL_SEED, evaluate_run, evaluate_scripted
 
+    seed = EVAL_SEED if args.seed is None else args.seed
     overrides = parse_cli_overrides(args.env or [])
     if args.run is None:  # scripted against scripted: the baselines
         if args.team == "self" or args.target == "self":
@@ -29,7 +31,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
                 "--fix-own, --fix-others, --checkpoint and --target-from: allowed only with a run"
             )
         config = apply_overrides(EnvConfig(), overrides) if overrides else EnvConfig()
-        results = [evaluate_scripted(args.team, args.target, args.episodes, config)]
+        results = [evaluate_scripted(args.team, args.target, args.episodes, config, seed=seed)]
         for r in results:
             r.update(run="scripted", checkpoint="-", update="-", actions="scripted")
             r.update(fix_own=None, fix_others=None, env_overrides=overrides)
@@ -46,6 +48,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
                 team=args.team,
                 env_overrides=overrides,
                 target_from=args.target_from,
+                seed=seed,
             )
             for mode in (["mean", "sampled"] if args.actions == "both" else [args.actions])
         ]
@@ -60,7 +63,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
             print(
                 f"{r['run']} ({r['checkpoint']}: update {r['update']}): team {r['team']} vs "
                 f"target {r['target']} ({r['actions']} actions{fixed}, {r['episodes']} "
-                f"episodes{', world' + world if world else ''}): success "
+                f"episodes from seed {r['seed']}{', world' + world if world else ''}): success "
                 f"{r['success_rate']:.2f}, tracked {r['tracked_fraction']:.3f}, team return "
                 f"{r['team_return']:.1f} ("
                 + ", ".join(f"{k} {v:.1f}" for k, v in r["team_terms"].items())
@@ -91,6 +94,13 @@ def add_evaluate_command(sub: Any) -> None:
         help="world overrides for this evaluation only, e.g. n_obstacles=28 arena_size=60",
     )
     e.add_argument("--episodes", type=_positive, default=100)
+    e.add_argument(
+        "--seed",
+        type=_non_negative,
+        help="seed of the first episode (default: EVAL_SEED of needsrl.experiments.evaluate, "
+        "the contest's); the episodes are seeds SEED to SEED+EPISODES-1, refused where they "
+        "overlap the run's training or validation worlds",
+    )
     e.add_argument("--target", default="self", help="self (the run's target) or a scripted policy")
     e.add_argument(
         "--target-from",

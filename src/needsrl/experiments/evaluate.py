@@ -30,6 +30,7 @@ from needsrl.experiments.episodes import (
 from needsrl.policies import TARGET_POLICIES, TEAM_POLICIES, Policy
 from needsrl.training.checkpoint import check_belongs, load_checkpoint, load_network
 from needsrl.training.config import RESUMABLE, TrainConfig
+from needsrl.training.selection import SELECT_SEED
 from needsrl.world.config import TARGET, TEAM, EnvConfig
 
 EVAL_SEED = 1_000_000
@@ -202,6 +203,26 @@ def prepare_evaluation(
     )
 
 
+def check_episode_seeds(cfg: TrainConfig, seed: int, episodes: int) -> None:
+    """Refuse evaluation episodes (seeds ``seed`` to ``seed + episodes - 1``) that would
+    replay the run's first training worlds (``cfg.seed`` to ``cfg.seed + cfg.num_envs - 1``)
+    or the validation worlds that picked best.pt (``SELECT_SEED`` on): a score on those is
+    not a score on episodes the run never trained or was selected on."""
+    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
+        raise InputError(f"seed: got {seed!r}; allowed: an integer >= 0")
+    used = {
+        "training worlds": (cfg.seed, cfg.seed + cfg.num_envs),
+        "validation worlds": (SELECT_SEED, SELECT_SEED + cfg.select_episodes),
+    }
+    for what, (lo, hi) in used.items():
+        if seed < hi and lo < seed + episodes:
+            raise InputError(
+                f"seed: episodes {seed} to {seed + episodes - 1} overlap the run's {what} "
+                f"(seeds {lo} to {hi - 1}); allowed: a range clear of them, e.g. the "
+                f"default {EVAL_SEED}"
+            )
+
+
 def evaluate_run(
     run: str | Path,
     episodes: int = 100,
@@ -241,6 +262,7 @@ def evaluate_run(
         env_overrides=env_overrides,
         target_from=target_from,
     )
+    check_episode_seeds(plan.cfg, seed, episodes)
     env = VectorTrackingEnv(
         plan.env_cfg, min(num_envs, episodes), target_policy=plan.scripted, autoreset=False
     )
@@ -260,6 +282,7 @@ def evaluate_run(
         "fix_own": _shares_list(plan.fixed.own),
         "fix_others": _shares_list(plan.fixed.others),
         "env_overrides": dict(env_overrides or {}),
+        "seed": seed,
         **log.summary(),
     }
 
@@ -353,7 +376,7 @@ def evaluate_scripted(
     finally:
         env.close()
     name = team if isinstance(team, str) else getattr(team, "name", type(team).__name__)
-    return {"team": name, "target": target, **log.summary()}
+    return {"team": name, "target": target, "seed": seed, **log.summary()}
 
 
 __all__ = [

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 import torch
 
@@ -35,8 +36,15 @@ def test_train_resume_evaluate_render(tmp_path, capsys):
     assert all(r["episodes"] == 3 and 0 <= r["success_rate"] <= 1 for r in results)
     assert all(r["seed"] == 1_000_000 for r in results)  # EVAL_SEED, the contest's episodes
     fresh = ["evaluate", str(run), "--episodes", "3", "--target", "evasive", "--actions", "mean"]
-    assert main([*fresh, "--seed", "1000100", "--json"]) == 0
-    assert json.loads(capsys.readouterr().out)["seed"] == 1_000_100
+    assert main([*fresh, "--seed", "1000100", "--json", "--per-episode"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["seed"] == 1_000_100
+    each = result["per_episode"]  # the episodes behind the means, in order
+    assert all(len(v) == 3 for v in each.values())
+    assert np.mean(each["success"]) == pytest.approx(result["success_rate"])
+    assert np.mean(each["team_return"]) == pytest.approx(result["team_return"])
+    assert main([*fresh, "--per-episode"]) == 2
+    assert "--per-episode: allowed only with --json" in capsys.readouterr().err
     # Episodes that replay the run's first training worlds (seed 0 on, 2 worlds) or the
     # validation worlds that pick best.pt (2,000,000 on) are refused, named.
     assert main([*fresh, "--seed", "1"]) == 2

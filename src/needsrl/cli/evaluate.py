@@ -19,6 +19,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     from needsrl.experiments.evaluate import EVAL_SEED, evaluate_run, evaluate_scripted
 
     seed = EVAL_SEED if args.seed is None else args.seed
+    if args.per_episode and not args.json:
+        raise InputError("--per-episode: allowed only with --json")
     overrides = parse_cli_overrides(args.env or [])
     if args.run is None:  # scripted against scripted: the baselines
         if args.team == "self" or args.target == "self":
@@ -31,7 +33,16 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
                 "--fix-own, --fix-others, --checkpoint and --target-from: allowed only with a run"
             )
         config = apply_overrides(EnvConfig(), overrides) if overrides else EnvConfig()
-        results = [evaluate_scripted(args.team, args.target, args.episodes, config, seed=seed)]
+        results = [
+            evaluate_scripted(
+                args.team,
+                args.target,
+                args.episodes,
+                config,
+                seed=seed,
+                per_episode=args.per_episode,
+            )
+        ]
         for r in results:
             r.update(run="scripted", checkpoint="-", update="-", actions="scripted")
             r.update(fix_own=None, fix_others=None, env_overrides=overrides)
@@ -49,6 +60,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
                 env_overrides=overrides,
                 target_from=args.target_from,
                 seed=seed,
+                per_episode=args.per_episode,
             )
             for mode in (["mean", "sampled"] if args.actions == "both" else [args.actions])
         ]
@@ -126,4 +138,10 @@ def add_evaluate_command(sub: Any) -> None:
         help="fix the team's predicted target need shares in its decision input (Fig. 3a)",
     )
     e.add_argument("--json", action="store_true", help="print JSON")
+    e.add_argument(
+        "--per-episode",
+        action="store_true",
+        help="with --json: each episode's success, tracked fraction and team return as well "
+        "(for paired comparisons, scripts/paired_episodes.py)",
+    )
     e.set_defaults(func=cmd_evaluate)

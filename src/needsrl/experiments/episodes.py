@@ -148,6 +148,16 @@ class EpisodeLog:
             else {},
         }
 
+    def per_episode(self) -> dict[str, list[float]]:
+        """Each episode's success (0 or 1), tracked fraction and team return, in episode
+        order: what a paired comparison of two teams on the same episodes needs."""
+        team = [a for a in TEAM if a in self.returns]
+        return {
+            "success": [float(s) for s in self.success],
+            "tracked_fraction": list(self.tracked_fraction),
+            "team_return": np.sum([self.returns[a] for a in team], axis=0).tolist(),
+        }
+
 
 NEED_TERMS = ("existence", "relatedness", "growth")
 """The three parts of a robot's Eq. 6 reward, in the order of the env's ``needs``."""

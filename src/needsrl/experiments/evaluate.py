@@ -236,6 +236,7 @@ def evaluate_run(
     team: str = "self",
     env_overrides: dict[str, Any] | None = None,
     target_from: str | Path | None = None,
+    per_episode: bool = False,
 ) -> dict[str, Any]:
     """Evaluate a run's team, or its target. ``target``: ``self`` (the run's own target:
     its trained network, or the scripted policy it trained against) or a scripted policy
@@ -248,7 +249,9 @@ def evaluate_run(
     ``{"n_obstacles": 28}``), as long as every observation keeps its shape.
     ``target_from`` (cross-play) plays the run's team against another run's trained target
     (that run's last checkpoint) in this run's world; the target must read this world's
-    observations (same shapes), so runs of another scenario may meet."""
+    observations (same shapes), so runs of another scenario may meet. ``per_episode`` adds
+    each episode's outcome (:meth:`EpisodeLog.per_episode`) under ``"per_episode"``. The
+    episodes are seeds ``seed`` on (:func:`check_episode_seeds`)."""
     if not isinstance(episodes, int) or isinstance(episodes, bool) or episodes < 1:
         raise InputError(f"episodes: got {episodes!r}; allowed: an integer >= 1")
     plan = prepare_evaluation(
@@ -284,6 +287,7 @@ def evaluate_run(
         "env_overrides": dict(env_overrides or {}),
         "seed": seed,
         **log.summary(),
+        **({"per_episode": log.per_episode()} if per_episode else {}),
     }
 
 
@@ -360,10 +364,12 @@ def evaluate_scripted(
     config: EnvConfig | None = None,
     num_envs: int = 25,
     seed: int = EVAL_SEED,
+    per_episode: bool = False,
 ) -> dict[str, Any]:
     """Baselines on the evaluation worlds: a scripted team (a policy name, ``random``
     for uniform random actions, ``static`` for zero actions, or a team policy instance,
-    copied for each world and robot) against a scripted target."""
+    copied for each world and robot) against a scripted target. ``per_episode`` as in
+    :func:`evaluate_run`."""
     if isinstance(team, str) and team not in SCRIPTED_TEAMS:
         raise InputError(f"team: got {team!r}; allowed: one of {SCRIPTED_TEAMS}")
     if target not in TARGET_POLICIES:
@@ -376,7 +382,8 @@ def evaluate_scripted(
     finally:
         env.close()
     name = team if isinstance(team, str) else getattr(team, "name", type(team).__name__)
-    return {"team": name, "target": target, "seed": seed, **log.summary()}
+    out = {"team": name, "target": target, "seed": seed, **log.summary()}
+    return {**out, "per_episode": log.per_episode()} if per_episode else out
 
 
 __all__ = [

@@ -218,8 +218,8 @@ def check_episode_seeds(cfg: TrainConfig, seed: int, episodes: int) -> None:
         if seed < hi and lo < seed + episodes:
             raise InputError(
                 f"seed: episodes {seed} to {seed + episodes - 1} overlap the run's {what} "
-                f"(seeds {lo} to {hi - 1}); allowed: a range clear of them, e.g. the "
-                f"default {EVAL_SEED}"
+                f"(seeds {lo} to {hi - 1}); allowed: a first seed whose episodes are clear "
+                "of them (needsrl evaluate --seed)"
             )
 
 

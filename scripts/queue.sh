@@ -96,15 +96,17 @@ lane() {
   # return at once.
   seeds occluded_ent_long 4000000 140 0 1 2 3 4
   # Self-play whose target negates only the team's tracking
-  # (specs/occluded_selfplay_track.yaml): seed 0 finished on 2026-12-25, seeds 1 and 2
-  # resume from their checkpoints.
+  # (specs/occluded_selfplay_track.yaml): all three seeds finished on 2026-12-25.
   seeds occluded_selfplay_track 2000000 70 0 1 2
   # The entropy bonus for the team only in self-play (specs/occluded_selfplay_tent0.yaml),
-  # the seventh self-play comparison with a sparring twin (occluded_critic_ent).
+  # the seventh self-play comparison with a sparring twin (occluded_critic_ent): seeds 0
+  # and 1 finished on 2026-12-25 (one far ahead of the twin, one behind); seed 2 decides,
+  # and resumes from its checkpoint.
   seeds occluded_selfplay_tent0 2000000 70 0 1 2
   # Self-play against a target that knows where the pursuers are
   # (specs/occluded_selfplay_oracle.yaml): does a harder learned opponent make the
-  # self-play team reach its sparring twin (occluded_critic_ent) against evasive?
+  # self-play team reach its sparring twin (occluded_critic_ent) against evasive? Seed 0
+  # finished on 2026-12-25 (no); seed 1 resumes from its checkpoint.
   seeds occluded_selfplay_oracle 2000000 70 0 1 2
   # (The entropy config's self-play with the opponent pool, specs/occluded_league_ent.yaml,
   # finished on 2026-12-25: its record is complete, the fifth comparison with a sparring

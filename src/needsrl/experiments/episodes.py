@@ -134,8 +134,7 @@ class EpisodeLog:
 
     def summary(self) -> dict[str, Any]:
         """Means over the episodes: success, tracked fraction, team and per-agent returns."""
-        team = [a for a in TEAM if a in self.returns]
-        team_returns = np.sum([self.returns[a] for a in team], axis=0)
+        team_returns = self._team_returns()
         return {
             "episodes": len(self.success),
             "success_rate": float(np.mean(self.success)),
@@ -151,12 +150,15 @@ class EpisodeLog:
     def per_episode(self) -> dict[str, list[float]]:
         """Each episode's success (0 or 1), tracked fraction and team return, in episode
         order: what a paired comparison of two teams on the same episodes needs."""
-        team = [a for a in TEAM if a in self.returns]
         return {
             "success": [float(s) for s in self.success],
             "tracked_fraction": list(self.tracked_fraction),
-            "team_return": np.sum([self.returns[a] for a in team], axis=0).tolist(),
+            "team_return": self._team_returns().tolist(),
         }
+
+    def _team_returns(self) -> np.ndarray:
+        """Per episode, the UAV's and UGV's returns summed (the team return)."""
+        return np.sum([self.returns[a] for a in TEAM if a in self.returns], axis=0)
 
 
 NEED_TERMS = ("existence", "relatedness", "growth")

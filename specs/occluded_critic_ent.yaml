@@ -8,6 +8,8 @@
 # their continuous-control defaults have none), nothing else changed. It applies to every robot, the target too. Scored
 # as the others: `needsrl bench contest --runs ...` and each learned target by
 # `needsrl evaluate RUN --team greedy_pursuit --episodes 500 --json`.
+# Seeds 3 and 4 added on 2026-12-25 as the sparring twin of occluded_selfplay_tent0's seeds
+# 3 and 4 (self-play against sparring, seed for seed); the first three seeds are unchanged.
 name: occluded_critic_ent
 base:
   total_env_steps: 2000000
@@ -15,4 +17,4 @@ base:
   gae_lambda: 0.5
   critic_lr: 0.001
   ent_coef: 0.01
-seeds: [0, 1, 2]
+seeds: [0, 1, 2, 3, 4]

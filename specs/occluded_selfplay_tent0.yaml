@@ -11,6 +11,10 @@
 # OCCENT-s0 ... OCCTENT0-s0 ...`, its targets by `needsrl evaluate RUN --team
 # greedy_pursuit --episodes 500 --json` (greedy_pursuit's success below its 0.888 against
 # evasive), and the pairs by scripts/selfplay_pairs.py.
+# Seeds 3 and 4 added on 2026-12-25 after the three seeds' reading (30.0 against the twin's
+# 29.2, +0.8 [-25.4, 27.0], one seed each way), to narrow the interval; occluded_critic_ent
+# gets the same two seeds so that the pairs stay seed for seed. BENCHMARKS.md reports the
+# three seeds and the five apart.
 name: occluded_selfplay_tent0
 base:
   total_env_steps: 2000000
@@ -20,4 +24,4 @@ base:
   ent_coef: 0.01
   target_ent_coef: 0.0
   sparring_fraction: 0.0
-seeds: [0, 1, 2]
+seeds: [0, 1, 2, 3, 4]

@@ -99,10 +99,11 @@ lane() {
   # (specs/occluded_selfplay_track.yaml): all three seeds finished on 2026-12-25.
   seeds occluded_selfplay_track 2000000 70 0 1 2
   # The entropy bonus for the team only in self-play (specs/occluded_selfplay_tent0.yaml),
-  # the seventh self-play comparison with a sparring twin (occluded_critic_ent): seeds 0
-  # and 1 finished on 2026-12-25 (one far ahead of the twin, one behind); seed 2 decides,
-  # and resumes from its checkpoint.
-  seeds occluded_selfplay_tent0 2000000 70 0 1 2
+  # the seventh self-play comparison with a sparring twin (occluded_critic_ent): all five
+  # seeds finished on 2026-12-25 (seeds 3 and 4, added to both specs to narrow the
+  # interval, with the twin's: level over five seeds); their records are complete.
+  seeds occluded_selfplay_tent0 2000000 70 0 1 2 3 4
+  seeds occluded_critic_ent 2000000 70 3 4
   # Self-play against a target that knows where the pursuers are
   # (specs/occluded_selfplay_oracle.yaml): does a harder learned opponent make the
   # self-play team reach its sparring twin (occluded_critic_ent) against evasive? Seed 0

@@ -106,8 +106,8 @@ lane() {
   seeds occluded_critic_ent 2000000 70 3 4
   # Self-play against a target that knows where the pursuers are
   # (specs/occluded_selfplay_oracle.yaml): does a harder learned opponent make the
-  # self-play team reach its sparring twin (occluded_critic_ent) against evasive? Seed 0
-  # finished on 2026-12-25 (no); seed 1 resumes from its checkpoint.
+  # self-play team reach its sparring twin (occluded_critic_ent) against evasive? Seeds 0
+  # and 1 finished on 2026-12-25 (seed 0: no); seed 2 is still to train.
   seeds occluded_selfplay_oracle 2000000 70 0 1 2
   # (The entropy config's self-play with the opponent pool, specs/occluded_league_ent.yaml,
   # finished on 2026-12-25: its record is complete, the fifth comparison with a sparring

@@ -81,6 +81,8 @@ class TrainConfig:
     """Entropy bonus coefficient of every trained robot (the target's too, unless target_ent_coef is set)."""
     target_ent_coef: float | None = None
     """The learning target's own entropy bonus coefficient (target learn only); None: ent_coef. With ent_coef 0.01 for all, the learned targets evaded least of the configs tried (BENCHMARKS.md, issue 9)."""
+    target_lr_scale: float = 1.0
+    """The learning target's learning rates as a multiple of actor_lr and critic_lr (target learn only): below 1 the target learns more slowly than the team (two-timescale self-play)."""
     vf_coef: float = 0.5
     """Value loss coefficient."""
     needs_coef: float = 1.0
@@ -255,6 +257,13 @@ class TrainConfig:
             "null unless target is learn (a frozen or scripted target is not trained)",
             self.target_ent_coef,
         )
+        check(self.target_lr_scale > 0, "target_lr_scale", "a number > 0", self.target_lr_scale)
+        check(
+            self.target_lr_scale == 1.0 or self.target == "learn",
+            "target_lr_scale",
+            "1.0 unless target is learn (a frozen or scripted target is not trained)",
+            self.target_lr_scale,
+        )
         check(
             isinstance(self.select_every, int) and self.select_every >= 0,
             "select_every",
@@ -292,6 +301,11 @@ class TrainConfig:
         if agent == TARGET and self.target_ent_coef is not None:
             return self.target_ent_coef
         return self.ent_coef
+
+    def lrs_of(self, agent: str) -> tuple[float, float]:
+        """One robot's (actor, critic) learning rates: the target's scaled by target_lr_scale."""
+        scale = self.target_lr_scale if agent == TARGET else 1.0
+        return self.actor_lr * scale, self.critic_lr * scale
 
     @property
     def sparring_worlds(self) -> int:

@@ -99,7 +99,7 @@ class Trainer:
             )
         self.optimizers = {
             a: torch.optim.Adam(
-                self.agents.networks[a].parameter_groups(cfg.actor_lr, cfg.critic_lr),
+                self.agents.networks[a].parameter_groups(*cfg.lrs_of(a)),
                 eps=1e-5,
                 foreach=True,
             )

@@ -19,7 +19,7 @@ BIN=${BIN:-.venv/bin}
 STOP=results/queue.stop
 rm -f "$STOP"
 # Every sweep the queue trains or scores, restored first and recorded last.
-SWEEPS="occluded_critic occluded_critic_ent occluded_shared_sight occluded_critic_long occluded_selfplay_shared occluded_ent_long occluded_fine_map occluded_selfplay_critic occluded_selfplay_ent occluded_selfplay_track occluded_selfplay_tent0 occluded_selfplay_oracle occluded_long"
+SWEEPS="occluded_critic occluded_critic_ent occluded_shared_sight occluded_critic_long occluded_selfplay_shared occluded_ent_long occluded_fine_map occluded_selfplay_critic occluded_selfplay_ent occluded_selfplay_track occluded_selfplay_tent0 occluded_selfplay_oracle occluded_selfplay_tent0_long occluded_selfplay_slowtarget occluded_long"
 # The runs finished in earlier sessions come back from their records (committed in
 # records/NAME), as finished runs. Fig. 4, occluded_lambda and occluded_selfplay are
 # complete (their records hold every score); occluded_critic is here for its run folders
@@ -107,8 +107,20 @@ lane() {
   # Self-play against a target that knows where the pursuers are
   # (specs/occluded_selfplay_oracle.yaml): does a harder learned opponent make the
   # self-play team reach its sparring twin (occluded_critic_ent) against evasive? Seeds 0
-  # and 1 finished on 2026-12-25 (seed 0: no); seed 2 is still to train.
+  # and 1 finished on 2026-12-25 (no, twice); seed 2 is still to train.
   seeds occluded_selfplay_oracle 2000000 70 0 1 2
+  # The team-only entropy self-play config at 4M env-steps
+  # (specs/occluded_selfplay_tent0_long.yaml), beside its sparring twin at 4M
+  # (occluded_ent_long): each seed grows from its 2M run folder when that is still here.
+  for s in 0 1 2 3 4; do
+    grow "results/occluded_selfplay_tent0/base-s$s" "results/occluded_selfplay_tent0_long/base-s$s" ||
+      { echo "queue: copy failed, skipped for now" >&2; continue; }
+    m=$(minutes_left "results/occluded_selfplay_tent0_long/base-s$s" 4000000) || m=140
+    run "$m" specs/occluded_selfplay_tent0_long.yaml results/occluded_selfplay_tent0_long "base-s$s"
+  done
+  # A target that learns at a quarter of the team's rates in self-play
+  # (specs/occluded_selfplay_slowtarget.yaml): does the team then reach its sparring twin?
+  seeds occluded_selfplay_slowtarget 2000000 70 0 1 2
   # (The entropy config's self-play with the opponent pool, specs/occluded_league_ent.yaml,
   # finished on 2026-12-25: its record is complete, the fifth comparison with a sparring
   # twin and another loss for the self-play team.)

@@ -112,6 +112,8 @@ lane() {
   # The team-only entropy self-play config at 4M env-steps
   # (specs/occluded_selfplay_tent0_long.yaml), beside its sparring twin at 4M
   # (occluded_ent_long): each seed grows from its 2M run folder when that is still here.
+  # Seeds 0 and 1 finished on 2026-12-25 (both teams worse than at 2M); seed 3 was
+  # stopped at once for the slower-target test, and it and seeds 2 and 4 are still to train.
   for s in 0 1 2 3 4; do
     grow "results/occluded_selfplay_tent0/base-s$s" "results/occluded_selfplay_tent0_long/base-s$s" ||
       { echo "queue: copy failed, skipped for now" >&2; continue; }
@@ -120,6 +122,7 @@ lane() {
   done
   # A target that learns at a quarter of the team's rates in self-play
   # (specs/occluded_selfplay_slowtarget.yaml): does the team then reach its sparring twin?
+  # All three seeds finished on 2026-12-25 (no: the team worse); their records are complete.
   seeds occluded_selfplay_slowtarget 2000000 70 0 1 2
   # (The entropy config's self-play with the opponent pool, specs/occluded_league_ent.yaml,
   # finished on 2026-12-25: its record is complete, the fifth comparison with a sparring

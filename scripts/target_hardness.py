@@ -15,8 +15,9 @@ The folders are named by group: ``--selfplay`` (no scripted opponent in any worl
 ``--sparring`` (the team spars against ``evasive``); each group is correlated on its own.
 Exploratory: it reads runs that were made to answer other questions, so a correlation here
 is a hypothesis to test with a run made for it, not a finding.
-Usage: ``python scripts/target_hardness.py --selfplay records/occluded_selfplay_* --sparring
-records/occluded_critic_ent ...``; prints markdown."""
+Usage: ``python scripts/target_hardness.py --selfplay records/occluded_selfplay_ent ...
+--sparring records/occluded_critic_ent ...`` (folders, not the ``.lock`` files beside
+them); prints markdown."""
 
 from __future__ import annotations
 
@@ -37,9 +38,9 @@ _spec.loader.exec_module(pairs)
 TEAM_ROW = ("team vs evasive", pairs.LAYOUTS)
 
 
-def target_scores(folder: Path, seed: int) -> tuple[float, float, int] | None:
-    """``(success, team return, episodes)`` of ``greedy_pursuit`` against the seed's learned
-    target, mean actions; None when the folder has no such file."""
+def target_scores(folder: Path, seed: int) -> tuple[float, float] | None:
+    """``(success, team return)`` of ``greedy_pursuit`` against the seed's learned target,
+    mean actions; None when the folder has no such file."""
     path = folder / f"target-vs-greedy-base-s{seed}.json"
     if not path.exists():
         return None
@@ -50,8 +51,7 @@ def target_scores(folder: Path, seed: int) -> tuple[float, float, int] | None:
         raise SystemExit(f"{path}: not `needsrl evaluate --json` output ({err})") from err
     if len(mean) != 1:
         raise SystemExit(f"{path}: expected one entry with actions 'mean', found {len(mean)}")
-    e = mean[0]
-    return float(e["success_rate"]), float(e["team_return"]), int(e["episodes"])
+    return float(mean[0]["success_rate"]), float(mean[0]["team_return"])
 
 
 def group_rows(folders: list[Path]) -> list[tuple[str, int, float, float, float]]:

@@ -87,6 +87,16 @@ seeds() {  # NAME TOTAL_ENV_STEPS MINUTES SEED...: each seed's run of specs/NAME
     run "$m" "specs/$name.yaml" "results/$name" "base-s$s"
   done
 }
+grown() {  # FROM NAME TOTAL_ENV_STEPS MINUTES SEED...: as seeds, each run of specs/NAME.yaml
+  # first copied from the same seed's run of sweep FROM when that still has its networks
+  local from=$1 name=$2 total=$3 fallback=$4 s m; shift 4
+  for s in "$@"; do
+    grow "results/$from/base-s$s" "results/$name/base-s$s" ||
+      { echo "queue: copy failed, skipped for now" >&2; continue; }
+    m=$(minutes_left "results/$name/base-s$s" "$total") || m=$fallback
+    run "$m" "specs/$name.yaml" "results/$name" "base-s$s"
+  done
+}
 # The order is what a session can finish; both lanes walk this list and skip a run the
 # other lane holds. (Issue 11's comparison is complete: records/baselines.)
 lane() {
@@ -114,12 +124,7 @@ lane() {
   # (occluded_ent_long): each seed grows from its 2M run folder when that is still here.
   # Seeds 0 and 1 finished on 2026-12-25 (both teams worse than at 2M); seed 3 was
   # stopped at once for the slower-target test, and it and seeds 2 and 4 are still to train.
-  for s in 0 1 2 3 4; do
-    grow "results/occluded_selfplay_tent0/base-s$s" "results/occluded_selfplay_tent0_long/base-s$s" ||
-      { echo "queue: copy failed, skipped for now" >&2; continue; }
-    m=$(minutes_left "results/occluded_selfplay_tent0_long/base-s$s" 4000000) || m=140
-    run "$m" specs/occluded_selfplay_tent0_long.yaml results/occluded_selfplay_tent0_long "base-s$s"
-  done
+  grown occluded_selfplay_tent0 occluded_selfplay_tent0_long 4000000 140 0 1 2 3 4
   # A target that learns at a quarter of the team's rates in self-play
   # (specs/occluded_selfplay_slowtarget.yaml): does the team then reach its sparring twin?
   # All three seeds finished on 2026-12-25 (no: the team worse); their records are complete.
@@ -145,12 +150,7 @@ lane() {
   done
   # The faster critic at 4M env-steps (seed 0's training return peaked at 2.4-2.8M, then
   # fell back): 2M more from its 2M run when that is still here, else all 4M.
-  for s in 1 2; do
-    grow "results/occluded_critic/base-s$s" "results/occluded_critic_long/base-s$s" ||
-      { echo "queue: copy failed, skipped for now" >&2; continue; }
-    m=$(minutes_left "results/occluded_critic_long/base-s$s" 4000000) || m=140
-    run "$m" specs/occluded_critic_long.yaml results/occluded_critic_long "base-s$s"
-  done
+  grown occluded_critic occluded_critic_long 4000000 140 1 2
   for s in 0 1 2; do run 130 specs/occluded_long.yaml results/occluded_long "base-s$s"; done
 }
 # Issue 9's scores of a sweep's finished runs, while their checkpoints exist (a record has
